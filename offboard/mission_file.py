@@ -1,0 +1,225 @@
+"""Mission files: the TOML format, read into a validated `Mission`.
+
+The format (``docs/missions.md`` and the shipped ``offboard/missions``)::
+
+    name = "table_4_2"             # optional label
+    [vehicle]  mass (kg), thrust_min (N), thrust_max (N), tilt_max_deg
+    [time]     tf (s, or "min" / "min_fuel"), steps, reference_tf (s)
+    [room]     lower, upper         # 3 numbers or "free"
+    [start]    position, velocity
+    [final]    position, velocity
+    [[waypoints]]  time, position   # "free" leaves a component open
+    [[corridors]]  start, end, lower, upper
+
+Every error names the file, the key, the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from offboard.mission import (
+    Corridor,
+    Mission,
+    MissionError,
+    TimeMode,
+    VehicleLimits,
+    Waypoint,
+)
+
+_KEYS: dict[str, set[str]] = {
+    "": {"name", "description", "vehicle", "time", "room", "start", "final"}
+    | {"waypoints", "corridors"},
+    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg", "profile"},
+    "time": {"tf", "steps", "reference_tf"},
+    "room": {"lower", "upper"},
+    "start": {"position", "velocity"},
+    "final": {"position", "velocity"},
+    "waypoints": {"time", "position", "name"},
+    "corridors": {"start", "end", "lower", "upper", "name"},
+}
+_REQUIRED_SECTIONS = ("vehicle", "time", "room", "start", "final")
+
+
+def shipped_missions() -> list[str]:
+    """Names of the missions that ship with the package."""
+    folder = resources.files("offboard") / "missions"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def resolve_mission(name_or_path: str | Path) -> Path:
+    """A path as given, or the shipped mission of that name."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    shipped = resources.files("offboard") / "missions" / f"{path.stem}.toml"
+    if path.suffix in ("", ".toml") and shipped.is_file():
+        return Path(str(shipped))
+    raise MissionError(
+        "mission",
+        str(name_or_path),
+        f"an existing file or a shipped mission: {', '.join(shipped_missions())}",
+    )
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission file (or a shipped mission by name)."""
+    path = resolve_mission(path)
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+        return mission_from_dict(doc, default_name=path.stem)
+    except tomllib.TOMLDecodeError as exc:
+        raise MissionError("(file)", str(exc), "valid TOML", str(path)) from None
+    except MissionError as exc:
+        raise exc.with_source(str(path)) from None
+
+
+def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mission:
+    """Build a `Mission` from parsed TOML, checking keys and types."""
+    _check_keys("", doc)
+    for section in _REQUIRED_SECTIONS:
+        _table(doc, section)
+    tf, mode = _time(doc["time"], timed="waypoints" in doc or "corridors" in doc)
+    return Mission(
+        name=str(doc.get("name", default_name)),
+        vehicle=_vehicle(doc["vehicle"]),
+        tf=tf,
+        time_mode=mode,
+        steps=_integer(doc["time"], "[time]", "steps"),
+        room_lower=_vector(doc["room"], "[room]", "lower", free=-math.inf),
+        room_upper=_vector(doc["room"], "[room]", "upper", free=math.inf),
+        start_position=_vector(doc["start"], "[start]", "position"),
+        start_velocity=_vector(doc["start"], "[start]", "velocity"),
+        final_position=_vector(doc["final"], "[final]", "position"),
+        final_velocity=_vector(doc["final"], "[final]", "velocity"),
+        waypoints=tuple(
+            _waypoint(i, w) for i, w in enumerate(_array(doc, "waypoints"))
+        ),
+        corridors=tuple(
+            _corridor(i, c) for i, c in enumerate(_array(doc, "corridors"))
+        ),
+    )
+
+
+def _vehicle(t: dict[str, Any]) -> VehicleLimits:
+    return VehicleLimits(
+        mass=_number(t, "[vehicle]", "mass"),
+        thrust_min=_number(t, "[vehicle]", "thrust_min"),
+        thrust_max=_number(t, "[vehicle]", "thrust_max"),
+        tilt_max=math.radians(_number(t, "[vehicle]", "tilt_max_deg")),
+    )
+
+
+def _time(t: dict[str, Any], timed: bool) -> tuple[float, TimeMode]:
+    """The (reference) final time and how the final time is chosen.
+
+    With tf = "min" or "min_fuel", waypoint and corridor times are seconds
+    of ``reference_tf`` and scale with the final time found.
+    """
+    raw = t.get("tf")
+    modes = {m.value: m for m in TimeMode if m is not TimeMode.FIXED}
+    if isinstance(raw, str):
+        if raw not in modes:
+            raise MissionError("[time].tf", raw, 'a time in s, "min" or "min_fuel"')
+        if "reference_tf" in t or timed:
+            return _number(t, "[time]", "reference_tf"), modes[raw]
+        return 1.0, modes[raw]  # nothing is timed: any reference will do
+    return _number(t, "[time]", "tf"), TimeMode.FIXED
+
+
+def _waypoint(i: int, t: dict[str, Any]) -> Waypoint:
+    where = f"[[waypoints]][{i}]"
+    _check_keys("waypoints", t, where)
+    return Waypoint(
+        time=_number(t, where, "time"),
+        position=_vector(t, where, "position", free=math.nan),
+        name=str(t.get("name", f"waypoint[{i}]")),
+    )
+
+
+def _corridor(i: int, t: dict[str, Any]) -> Corridor:
+    where = f"[[corridors]][{i}]"
+    _check_keys("corridors", t, where)
+    return Corridor(
+        start=_number(t, where, "start"),
+        end=_number(t, where, "end"),
+        lower=_vector(t, where, "lower", free=-math.inf),
+        upper=_vector(t, where, "upper", free=math.inf),
+        name=str(t.get("name", f"corridor[{i}]")),
+    )
+
+
+def _table(doc: dict[str, Any], section: str) -> dict[str, Any]:
+    if section not in doc:
+        raise MissionError(f"[{section}]", None, "a section (it is required)")
+    value = doc[section]
+    if not isinstance(value, dict):
+        raise MissionError(f"[{section}]", value, "a table")
+    _check_keys(section, value)
+    return value
+
+
+def _array(doc: dict[str, Any], section: str) -> list[dict[str, Any]]:
+    value = doc.get(section, [])
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise MissionError(f"[[{section}]]", value, "an array of tables")
+    return value
+
+
+def _check_keys(section: str, table: dict[str, Any], label: str = "") -> None:
+    unknown = sorted(set(table) - _KEYS[section])
+    if unknown:
+        where = label or (f"[{section}]" if section else "top level")
+        raise MissionError(
+            f"{where}.{unknown[0]}" if section else unknown[0],
+            table[unknown[0]],
+            f"a known key of {where}: {', '.join(sorted(_KEYS[section]))}",
+        )
+
+
+def _required(t: dict[str, Any], where: str, key: str) -> Any:
+    if key not in t:
+        raise MissionError(f"{where}.{key}", None, "a value (the key is required)")
+    return t[key]
+
+
+def _number(t: dict[str, Any], where: str, key: str) -> float:
+    value = _required(t, where, key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise MissionError(f"{where}.{key}", value, "a number")
+    if not math.isfinite(value):
+        raise MissionError(f"{where}.{key}", value, "a finite number")
+    return float(value)
+
+
+def _integer(t: dict[str, Any], where: str, key: str) -> int:
+    value = _required(t, where, key)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise MissionError(f"{where}.{key}", value, "an integer")
+    return value
+
+
+def _vector(
+    t: dict[str, Any], where: str, key: str, free: float | None = None
+) -> list[float]:
+    """Three numbers; "free" is allowed (and becomes ``free``) if given."""
+    value = _required(t, where, key)
+    allowed = 'numbers or "free"' if free is not None else "numbers"
+    if not isinstance(value, list) or len(value) != 3:
+        raise MissionError(f"{where}.{key}", value, f"a list of 3 {allowed}")
+    out = []
+    for x in value:
+        if x == "free" and free is not None:
+            out.append(free)
+        elif isinstance(x, bool) or not isinstance(x, int | float):
+            raise MissionError(f"{where}.{key}", value, f"a list of 3 {allowed}")
+        elif not math.isfinite(x):
+            raise MissionError(f"{where}.{key}", value, f"finite {allowed}")
+        else:
+            out.append(float(x))
+    return out

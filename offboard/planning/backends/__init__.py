@@ -1,0 +1,1 @@
+"""Solver backends: each turns a `ConeProgram` into a `ConeSolution`."""

@@ -1,0 +1,86 @@
+"""Solve a `ConeProgram` with Clarabel's interior-point method."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from offboard.planning.errors import SolverFailed
+from offboard.planning.program import ConeProgram
+from offboard.planning.solution import ConeSolution, SolveStatus
+
+_STATUS = {
+    "Solved": SolveStatus.OPTIMAL,
+    "AlmostSolved": SolveStatus.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": SolveStatus.INFEASIBLE,
+    "AlmostPrimalInfeasible": SolveStatus.INFEASIBLE,
+}
+
+
+@dataclass(frozen=True)
+class ClarabelSettings:
+    """The Clarabel settings the planner changes from Clarabel's defaults.
+
+    Iterative refinement off halves the solve time on this problem with
+    the same iterations and objective to ~1e-9 (``shared/notes/solvers.md``
+    and ``tools/bench_planner.py``).
+    """
+
+    tol: float = 1e-8
+    max_iter: int = 100
+    iterative_refinement: bool = False
+    time_limit_s: float = float("inf")
+
+
+def _settings(s: ClarabelSettings) -> clarabel.DefaultSettings:
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.max_iter = s.max_iter
+    st.time_limit = s.time_limit_s
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = s.tol
+    st.iterative_refinement_enable = s.iterative_refinement
+    st.presolve_enable = False  # there are no infinite rows to drop
+    return st
+
+
+def _cones(p: ConeProgram) -> list:
+    cones = []
+    if p.n_zero:
+        cones.append(clarabel.ZeroConeT(p.n_zero))
+    if p.n_nonneg:
+        cones.append(clarabel.NonnegativeConeT(p.n_nonneg))
+    return cones + [clarabel.SecondOrderConeT(d) for d in p.soc_dims]
+
+
+def solve_clarabel(
+    p: ConeProgram, settings: ClarabelSettings = ClarabelSettings()
+) -> ConeSolution:
+    """Solve ``p``; infeasibility is a status, any other failure raises.
+
+    Raises:
+        SolverFailed: the solver stopped without an answer (iteration or
+            time limit, numerical trouble, dual infeasibility).
+    """
+    n = p.shape[1]
+    P = p.P if p.P is not None else sp.csc_matrix((n, n))
+    t0 = time.perf_counter()
+    solver = clarabel.DefaultSolver(P, p.q, p.A, p.b, _cones(p), _settings(settings))
+    sol = solver.solve()
+    solve_s = time.perf_counter() - t0
+    raw = str(sol.status)
+    status = _STATUS.get(raw)
+    if status is None:
+        raise SolverFailed("clarabel", raw, p)
+    return ConeSolution(
+        status=status,
+        solver_status=raw,
+        z=np.asarray(sol.x),
+        dual=np.asarray(sol.z),
+        objective=float(sol.obj_val),
+        iterations=int(sol.iterations),
+        solve_s=solve_s,
+    )

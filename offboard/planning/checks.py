@@ -1,0 +1,66 @@
+"""Checks every plan gets: losslessness and bounds between the nodes.
+
+The constraints hold at the nodes only. Between nodes the ZOH position is
+``r_k + v_k tau + (u_k + g) tau^2 / 2``, exactly quadratic in tau, so its
+extreme on an interval is at an end or at the vertex ``tau = -v / a``;
+checking those three points per axis gives the exact worst violation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from offboard.mission import Mission
+from offboard.planning.plan import IntersampleCheck
+
+
+def lossless_gap(accel: np.ndarray, sigma: np.ndarray) -> float:
+    """max_k (sigma_k - ||u_k||), m/s^2; ~0 when the relaxation is lossless."""
+    return float(np.max(sigma - np.linalg.norm(accel, axis=1)))
+
+
+def _box_violation(
+    t: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    a: np.ndarray,
+    window: tuple[float, float],
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> tuple[float, float]:
+    """Worst violation (m) of a box over ``window`` and when it happens (s)."""
+    t0 = np.maximum(t[:-1], window[0])
+    t1 = np.minimum(t[1:], window[1])
+    live = t1 >= t0
+    if not np.any(live):
+        return 0.0, window[0]
+    r, v, acc = position[:-1][live], velocity[:-1][live], a[live]
+    tk = t[:-1][live]
+    lo, hi = (t0[live] - tk)[:, None], (t1[live] - tk)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = np.where(acc != 0, -v / acc, lo)
+    taus = np.stack([lo.repeat(3, 1), hi.repeat(3, 1), np.clip(vertex, lo, hi)])
+    pos = r + v * taus + 0.5 * acc * taus**2  # (3 candidates, intervals, axes)
+    excess = np.maximum(pos - upper, lower - pos)
+    excess = np.where(np.isfinite(excess), excess, -np.inf)
+    flat = int(np.argmax(excess))
+    c, i, axis = np.unravel_index(flat, excess.shape)
+    return float(max(0.0, excess[c, i, axis])), float(tk[i] + taus[c, i, axis])
+
+
+def intersample_check(
+    m: Mission, t: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+    accel: np.ndarray,
+) -> IntersampleCheck:  # fmt: skip
+    """Worst continuous-time violation of the room and corridor bounds."""
+    a = accel + m.gravity
+    boxes = [("room", (0.0, m.tf), m.room_lower, m.room_upper)] + [
+        (f"corridor[{j}]", (c.start, c.end), c.lower, c.upper)
+        for j, c in enumerate(m.corridors)
+    ]
+    worst = IntersampleCheck(0.0, "", 0.0)
+    for name, window, lower, upper in boxes:
+        amount, when = _box_violation(t, position, velocity, a, window, lower, upper)
+        if amount > worst.violation:
+            worst = IntersampleCheck(amount, name, when)
+    return worst

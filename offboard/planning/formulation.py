@@ -1,0 +1,231 @@
+"""The lossless-convex minimum-fuel problem as a sparse conic program.
+
+Thesis problems 5 and 6 combined, with the exact zero-order hold: with
+``a_k = u_k + g`` held on ``[t_k, t_k+1)``,
+
+    r_k+1 = r_k + dt v_k + dt^2/2 a_k,     v_k+1 = v_k + dt a_k
+
+(the thesis prints ``B = [I dt^2/2; I]``; the exact hold has ``I dt``).
+
+Velocities are eliminated: the two equations give the exact second
+difference ``r_k+2 - 2 r_k+1 + r_k = dt^2/2 (a_k + a_k+1)``, and the fixed
+start and final velocities become one equation each. The program has the
+variables ``z = [r_0..r_N, u_0..u_N-1, sigma_0..sigma_N-1]`` (7N + 3) instead
+of 10N + 6, which makes Clarabel's KKT system about a third smaller; the
+velocities are recovered exactly afterwards (`velocities_from_positions`).
+
+Constraints (block names in quotes): "start", "start_velocity",
+"dynamics", "final_velocity", "final", one "waypoint[j]" per waypoint,
+"room" at the interior nodes, one "corridor[j]" per corridor,
+"thrust_min" (sigma >= rho1), "thrust_max" (sigma <= rho2),
+"pointing" (u_z >= sigma cos theta) and "lcvx_norm" (||u_k|| <= sigma_k).
+Infinite ("free") bounds are dropped. Objective: ``dt * sum(sigma)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard.mission import Mission
+from offboard.planning.program import Block, Cone, ConeProgram, assemble
+
+_EPS_T = 1e-9
+"""Relative tolerance when deciding whether a node lies in a time window."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each quantity sits in the decision vector z.
+
+    ``r`` occupies ``[0, 3(N+1))`` node-major, ``u`` the next ``3N``, and
+    ``sigma`` (when present) the last ``N``.
+    """
+
+    steps: int
+    with_sigma: bool = True
+
+    @property
+    def u0(self) -> int:
+        """Index of u_0,x."""
+        return 3 * (self.steps + 1)
+
+    @property
+    def sigma0(self) -> int:
+        """Index of sigma_0."""
+        return self.u0 + 3 * self.steps
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return self.sigma0 + (self.steps if self.with_sigma else 0)
+
+    def split(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions (N+1, 3), accelerations u (N, 3), sigma (N,) or empty)."""
+        r = z[: self.u0].reshape(-1, 3)
+        u = z[self.u0 : self.sigma0].reshape(-1, 3)
+        return r, u, z[self.sigma0 : self.n]
+
+
+def waypoint_node(time: float, dt: float) -> int:
+    """The node of a waypoint: ``round(time / dt)``, halves rounded up."""
+    return int(math.floor(time / dt + 0.5))
+
+
+def window_nodes(start: float, end: float, dt: float, steps: int) -> np.ndarray:
+    """Nodes k with ``start <= k dt <= end`` (to rounding)."""
+    lo = max(0, math.ceil(start / dt - _EPS_T))
+    hi = min(steps, math.floor(end / dt + _EPS_T))
+    return np.arange(lo, hi + 1)
+
+
+def _block(name: str, cone: Cone, terms, b, node, group: str, soc_dim: int = 0):
+    """A block from ``terms``: (rows, cols, vals) triplets with local rows."""
+    rows, cols, vals = (np.concatenate(x) for x in zip(*terms, strict=True))
+    return Block(
+        name, cone, rows, cols, vals, np.asarray(b, float), node, group, soc_dim
+    )
+
+
+def _term(rows: np.ndarray, cols: np.ndarray, val: float):
+    return rows, cols, np.full(len(rows), val)
+
+
+def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
+    """Start, final and second-difference rows: the exact ZOH, v eliminated."""
+    n, dt = m.steps, m.dt
+    h = dt * dt / 2
+    g = m.gravity
+    i3 = np.arange(3)
+    last_r, last_u = 3 * n, lay.u0 + 3 * (n - 1)
+    k = np.arange(3 * (n - 1))  # rows of the second differences, k-major
+    node3 = np.repeat(np.arange(1, n), 3)
+    return [
+        _block("start", Cone.ZERO, [_term(i3, i3, 1.0)], m.start_position,
+               np.zeros(3, int), "start"),
+        _block(
+            "start_velocity", Cone.ZERO,
+            [_term(i3, i3 + 3, 1.0), _term(i3, i3, -1.0), _term(i3, lay.u0 + i3, -h)],
+            dt * m.start_velocity + h * g, np.zeros(3, int), "start",
+        ),
+        _block(
+            "dynamics", Cone.ZERO,
+            [_term(k, k + 6, 1.0), _term(k, k + 3, -2.0), _term(k, k, 1.0),
+             _term(k, lay.u0 + k, -h), _term(k, lay.u0 + k + 3, -h)],
+            np.tile(2 * h * g, n - 1), node3, "dynamics",
+        ),
+        _block(
+            "final_velocity", Cone.ZERO,
+            [_term(i3, last_r + i3, 1.0), _term(i3, last_r - 3 + i3, -1.0),
+             _term(i3, last_u + i3, h)],
+            dt * m.final_velocity - h * g, np.full(3, n), "final",
+        ),
+        _block("final", Cone.ZERO, [_term(i3, last_r + i3, 1.0)], m.final_position,
+               np.full(3, n), "final"),
+    ]  # fmt: skip
+
+
+def waypoint_blocks(m: Mission) -> list[Block]:
+    """One equality block per waypoint on its fixed components."""
+    blocks = []
+    for j, w in enumerate(m.waypoints):
+        k = waypoint_node(w.time, m.dt)
+        comps = np.flatnonzero(~np.isnan(w.position))
+        rows = np.arange(len(comps))
+        blocks.append(
+            _block(
+                f"waypoint[{j}]", Cone.ZERO, [_term(rows, 3 * k + comps, 1.0)],
+                w.position[comps], np.full(len(comps), k), f"waypoint[{j}]",
+            )
+        )  # fmt: skip
+    return blocks
+
+
+def box_block(
+    name: str, nodes: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> Block:
+    """``lower <= r_k <= upper`` at ``nodes``, infinite components dropped."""
+    up, lo = np.flatnonzero(np.isfinite(upper)), np.flatnonzero(np.isfinite(lower))
+    cols_up = (3 * nodes[:, None] + up[None, :]).ravel()
+    cols_lo = (3 * nodes[:, None] + lo[None, :]).ravel()
+    n_up = len(cols_up)
+    rows = np.arange(n_up + len(cols_lo))
+    b = np.concatenate(
+        [np.tile(upper[up], len(nodes)), np.tile(-lower[lo], len(nodes))]
+    )
+    node = np.concatenate([np.repeat(nodes, len(up)), np.repeat(nodes, len(lo))])
+    terms = [_term(rows[:n_up], cols_up, 1.0), _term(rows[n_up:], cols_lo, -1.0)]
+    return _block(name, Cone.NONNEG, terms, b, node, name)
+
+
+def region_blocks(m: Mission) -> list[Block]:
+    """Room bounds at the interior nodes and corridors in their windows.
+
+    The end nodes are fixed, and the mission checks they are in the room.
+    """
+    blocks = [box_block("room", np.arange(1, m.steps), m.room_lower, m.room_upper)]
+    for j, c in enumerate(m.corridors):
+        nodes = window_nodes(c.start, c.end, m.dt, m.steps)
+        blocks.append(box_block(f"corridor[{j}]", nodes, c.lower, c.upper))
+    return blocks
+
+
+def path_blocks(m: Mission, lay: Layout) -> list[Block]:
+    """Every constraint that involves only positions and u (both backends)."""
+    return dynamics_blocks(m, lay) + waypoint_blocks(m) + region_blocks(m)
+
+
+def thrust_blocks(m: Mission, lay: Layout) -> list[Block]:
+    """The relaxed thrust set: rho1 <= sigma <= rho2, pointing, ||u|| <= sigma."""
+    n = m.steps
+    k = np.arange(n)
+    sig = lay.sigma0 + k
+    uz = lay.u0 + 3 * k + 2
+    soc_rows = np.arange(4 * n)
+    soc_cols = np.column_stack([sig, lay.u0 + 3 * k, lay.u0 + 3 * k + 1, uz]).ravel()
+    v = m.vehicle
+    return [
+        _block("thrust_min", Cone.NONNEG, [_term(k, sig, -1.0)], np.full(n, -v.rho1),
+               k, "thrust_min"),
+        _block("thrust_max", Cone.NONNEG, [_term(k, sig, 1.0)], np.full(n, v.rho2),
+               k, "thrust_max"),
+        _block("pointing", Cone.NONNEG,
+               [_term(k, sig, math.cos(v.tilt_max)), _term(k, uz, -1.0)],
+               np.zeros(n), k, "pointing"),
+        _block("lcvx_norm", Cone.SOC, [_term(soc_rows, soc_cols, -1.0)],
+               np.zeros(4 * n), np.repeat(k, 4), "lcvx_norm", soc_dim=4),
+    ]  # fmt: skip
+
+
+def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
+    """The minimum-fuel SOCP of ``m``, without the block groups in ``exclude``.
+
+    ``exclude`` lets a diagnosis ask "is it feasible without this waypoint?".
+    """
+    lay = Layout(m.steps)
+    dropped = set(exclude)
+    blocks = [
+        b for b in path_blocks(m, lay) + thrust_blocks(m, lay) if b.group not in dropped
+    ]
+    q = np.zeros(lay.n)
+    q[lay.sigma0 :] = m.dt
+    return assemble(blocks, q)
+
+
+def velocities_from_positions(
+    m: Mission, position: np.ndarray, accel: np.ndarray
+) -> np.ndarray:
+    """Exact ZOH velocities (N+1, 3) from positions and u, m/s.
+
+    ``dt v_k = r_k+1 - r_k - dt^2/2 a_k`` for k < N and
+    ``v_N = v_N-1 + dt a_N-1``, with ``a = u + g``.
+    """
+    dt = m.dt
+    a = accel + m.gravity
+    v = np.empty_like(position)
+    v[:-1] = (np.diff(position, axis=0) - 0.5 * dt * dt * a) / dt
+    v[-1] = v[-2] + dt * a[-1]
+    return v
