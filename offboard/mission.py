@@ -85,7 +85,7 @@ class VehicleLimits:
         _check(
             0 < self.tilt_max < math.pi / 2,
             "[vehicle].tilt_max_deg",
-            math.degrees(self.tilt_max),
+            round(math.degrees(self.tilt_max), 9),
             "0 < tilt < 90 deg",
         )
 
@@ -100,7 +100,7 @@ class VehicleLimits:
         return self.thrust_max / self.mass
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Waypoint:
     """Position at the node nearest ``time``; NaN components are free."""
 
@@ -112,7 +112,7 @@ class Waypoint:
         object.__setattr__(self, "position", _frozen(self.position))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Corridor:
     """``lower <= position <= upper`` on ``start <= t <= end``; inf is free."""
 
@@ -127,7 +127,7 @@ class Corridor:
         object.__setattr__(self, "upper", _frozen(self.upper))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Mission:
     """One lossless-convex planning problem (thesis problems 5 and 6).
 

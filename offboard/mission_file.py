@@ -34,7 +34,7 @@ from offboard.mission import (
 _KEYS: dict[str, set[str]] = {
     "": {"name", "description", "vehicle", "time", "room", "start", "final"}
     | {"waypoints", "corridors"},
-    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg", "profile"},
+    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg"},
     "time": {"tf", "steps", "reference_tf"},
     "room": {"lower", "upper"},
     "start": {"position", "velocity"},
@@ -57,7 +57,8 @@ def resolve_mission(name_or_path: str | Path) -> Path:
     if path.exists():
         return path
     shipped = resources.files("offboard") / "missions" / f"{path.stem}.toml"
-    if path.suffix in ("", ".toml") and shipped.is_file():
+    bare = path.parent == Path(".")  # only a bare name means a shipped mission
+    if bare and path.suffix in ("", ".toml") and shipped.is_file():
         return Path(str(shipped))
     raise MissionError(
         "mission",
@@ -73,6 +74,10 @@ def load_mission(path: str | Path) -> Mission:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
         return mission_from_dict(doc, default_name=path.stem)
+    except OSError as exc:
+        raise MissionError(
+            "(file)", exc.strerror, "a readable file", str(path)
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise MissionError("(file)", str(exc), "valid TOML", str(path)) from None
     except MissionError as exc:
@@ -126,9 +131,18 @@ def _time(t: dict[str, Any], timed: bool) -> tuple[float, TimeMode]:
     if isinstance(raw, str):
         if raw not in modes:
             raise MissionError("[time].tf", raw, 'a time in s, "min" or "min_fuel"')
-        if "reference_tf" in t or timed:
-            return _number(t, "[time]", "reference_tf"), modes[raw]
-        return 1.0, modes[raw]  # nothing is timed: any reference will do
+        if "reference_tf" not in t and not timed:
+            return 1.0, modes[raw]  # nothing is timed: any reference will do
+        ref = _number(t, "[time]", "reference_tf")
+        if ref <= 0:
+            raise MissionError("[time].reference_tf", ref, "a time > 0 s")
+        return ref, modes[raw]
+    if "reference_tf" in t:
+        raise MissionError(
+            "[time].reference_tf",
+            t["reference_tf"],
+            'only with tf = "min" or "min_fuel"',
+        )
     return _number(t, "[time]", "tf"), TimeMode.FIXED
 
 

@@ -58,9 +58,10 @@ def intersample_check(
         (f"corridor[{j}]", (c.start, c.end), c.lower, c.upper)
         for j, c in enumerate(m.corridors)
     ]
-    worst = IntersampleCheck(0.0, "", 0.0)
+    worst, by_block = (0.0, "", 0.0), {}
     for name, window, lower, upper in boxes:
         amount, when = _box_violation(t, position, velocity, a, window, lower, upper)
-        if amount > worst.violation:
-            worst = IntersampleCheck(amount, name, when)
-    return worst
+        by_block[name] = amount
+        if amount > worst[0]:
+            worst = (amount, name, when)
+    return IntersampleCheck(*worst, by_block=by_block)

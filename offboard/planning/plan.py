@@ -8,7 +8,7 @@ Between nodes u is held, so the position is exactly quadratic in time and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,12 +42,14 @@ class IntersampleCheck:
 
     ``violation`` is in m (0 when every bound holds in continuous time),
     ``block`` names the bound ("room", "corridor[1]", ...) and ``time``
-    is when the worst violation happens, s.
+    is when the worst violation happens, s. ``by_block`` has the worst
+    violation of every bound, m.
     """
 
     violation: float
     block: str
     time: float
+    by_block: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

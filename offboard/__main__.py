@@ -1,0 +1,7 @@
+"""``python -m offboard`` runs the ``offboard`` command line."""
+
+import sys
+
+from offboard.cli import main
+
+sys.exit(main())

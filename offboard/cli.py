@@ -1,0 +1,147 @@
+"""The ``offboard`` command line.
+
+``offboard plan MISSION [--backend clarabel|qpsolvers] [--json]`` plans a
+mission file (or a shipped mission by name: ``offboard plan table_4_2``)
+and prints a summary, or one JSON object with ``--json``.
+
+Exit codes: 0 planned; 1 the mission is infeasible (the diagnosis is
+printed); 2 bad input (mission file or arguments); 3 the solver failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from offboard.mission import Mission, MissionError, TimeMode
+from offboard.mission_file import load_mission, shipped_missions
+from offboard.planning import (
+    InfeasibleMission,
+    Plan,
+    PlannerSettings,
+    SolverFailed,
+    plan,
+)
+
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_SOLVER = 0, 1, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="offboard", description=__doc__.split("\n")[0]
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("plan", help="plan a mission and print its summary")
+    p.add_argument(
+        "mission",
+        help=f"mission file or shipped name ({', '.join(shipped_missions())})",
+    )
+    p.add_argument("--backend", choices=("clarabel", "qpsolvers"), default="clarabel")
+    p.add_argument("--qp-solver", default="clarabel", help="qpsolvers solver name")
+    p.add_argument("--facets", type=int, default=8, help="QP azimuth facets")
+    p.add_argument("--steps", type=int, help="override [time].steps")
+    p.add_argument("--tf", help='override [time].tf: seconds, "min" or "min_fuel"')
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def _override(m: Mission, steps: int | None, tf: str | None) -> Mission:
+    """Apply --steps and --tf to a loaded mission."""
+    if steps is not None:
+        m = m.with_steps(steps)
+    if tf is None:
+        return m
+    modes = {mode.value: mode for mode in TimeMode if mode is not TimeMode.FIXED}
+    if tf in modes:
+        return dataclasses.replace(m, time_mode=modes[tf])
+    try:
+        seconds = float(tf)
+    except ValueError:
+        raise MissionError("--tf", tf, 'a time in s, "min" or "min_fuel"') from None
+    return dataclasses.replace(m.with_tf(seconds), time_mode=TimeMode.FIXED)
+
+
+def _plan_json(p: Plan) -> dict[str, object]:
+    out = p.summary()
+    out.update(
+        t=p.t.tolist(),
+        position=p.position.tolist(),
+        velocity=p.velocity.tolist(),
+        accel=p.accel.tolist(),
+        sigma=p.sigma.tolist(),
+    )
+    return out
+
+
+def _human(p: Plan, reference: Plan | None) -> str:
+    s = p.stats
+    lines = [
+        f"mission        {p.mission}",
+        f"status         {p.status} ({s.backend}, {s.iterations} iterations, "
+        f"{s.solves} solve{'s' if s.solves > 1 else ''})",
+        f"tf             {p.tf:.4f} s, {p.steps} steps of {p.dt:.4f} s",
+        f"fuel           {p.fuel:.6f} m/s",
+        f"lossless gap   {p.lossless_gap:.2e} m/s^2 (max sigma - |u|)",
+        f"between nodes  {p.intersample.violation:.2e} m worst bound violation"
+        + (f" ({p.intersample.block})" if p.intersample.violation > 0 else ""),
+        f"solve time     {1e3 * s.build_s:.2f} ms build + {1e3 * s.solve_s:.2f} ms "
+        f"solve, {1e3 * s.total_s:.2f} ms in all",
+    ]
+    if reference is not None:
+        lines.append(
+            f"vs SOCP        fuel {reference.fuel:.6f} m/s at the SOCP optimum: "
+            f"{100 * (p.fuel / reference.fuel - 1):+.3f} %"
+        )
+    return "\n".join(lines)
+
+
+def _error(args: argparse.Namespace, status: str, message: str, **extra) -> None:
+    if args.json:
+        print(json.dumps({"status": status, "diagnosis": {"message": message} | extra}))
+    else:
+        print(f"offboard: {message}", file=sys.stderr)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """``offboard plan``: returns the exit code."""
+    try:
+        mission = _override(load_mission(args.mission), args.steps, args.tf)
+        settings = PlannerSettings(
+            backend=args.backend, qp_solver=args.qp_solver, azimuth_facets=args.facets
+        )
+        result = plan(mission, settings)
+        reference = None
+        if args.backend != "clarabel" and not args.json:
+            fixed = dataclasses.replace(
+                mission.with_tf(result.tf), time_mode=TimeMode.FIXED
+            )
+            reference = plan(fixed)
+    except (MissionError, ValueError) as exc:
+        _error(args, "bad_input", str(exc))
+        return EXIT_BAD_INPUT
+    except InfeasibleMission as exc:
+        d = exc.diagnosis
+        tf_min = d.tf_min if d.tf_min is None or math.isfinite(d.tf_min) else None
+        _error(args, "infeasible", d.message, blocks=list(d.blocks), tf_min=tf_min)
+        return EXIT_INFEASIBLE
+    except SolverFailed as exc:
+        _error(args, "solver_failed", str(exc))
+        return EXIT_SOLVER
+    print(json.dumps(_plan_json(result)) if args.json else _human(result, reference))
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``offboard`` console script."""
+    args = _parser().parse_args(argv)
+    if args.command == "plan":
+        return run_plan(args)
+    return EXIT_BAD_INPUT  # pragma: no cover - argparse enforces the choices
+
+
+if __name__ == "__main__":
+    sys.exit(main())
