@@ -81,8 +81,9 @@ def _human(p: Plan, reference: Plan | None) -> str:
     s = p.stats
     lines = [
         f"mission        {p.mission}",
-        f"status         {p.status} ({s.backend}, {s.iterations} iterations, "
-        f"{s.solves} solve{'s' if s.solves > 1 else ''})",
+        f"status         {p.status} ({s.backend}, "
+        + (f"{s.iterations} iterations, " if s.iterations else "")
+        + f"{s.solves} solve{'s' if s.solves > 1 else ''})",
         f"tf             {p.tf:.4f} s, {p.steps} steps of {p.dt:.4f} s",
         f"fuel           {p.fuel:.6f} m/s",
         f"lossless gap   {p.lossless_gap:.2e} m/s^2 (max sigma - |u|)",

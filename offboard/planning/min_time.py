@@ -132,7 +132,7 @@ Probe = Callable[[Mission], object | None]
 
 
 def min_time(m: Mission, probe: Probe, tol: float = 0.01) -> SearchResult | None:
-    """Smallest feasible tf to within ``tol`` (relative); None if none <= 1e4 tf.
+    """Smallest feasible tf to within ``tol`` (relative); None if none <= 100 tf.
 
     The returned result is the probe at the returned (feasible) tf.
     """
@@ -141,7 +141,7 @@ def min_time(m: Mission, probe: Probe, tol: float = 0.01) -> SearchResult | None
     best = probe(m.with_tf(hi))
     while best is None:
         lo, hi, solves = hi, 2 * hi, solves + 1
-        if hi > 1e4 * max(m.tf, lo):
+        if hi > 100 * max(m.tf, lo):
             return None
         best = probe(m.with_tf(hi))
     while hi - lo > tol * lo:

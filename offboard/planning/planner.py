@@ -17,8 +17,8 @@ import numpy as np
 from offboard.mission import Mission, TimeMode
 from offboard.planning import checks, min_time
 from offboard.planning.backends.clarabel_ import ClarabelSettings, solve_clarabel
-from offboard.planning.backends.qpsolvers_ import solve_qpsolvers
-from offboard.planning.diagnosis import Diagnosis, diagnose
+from offboard.planning.backends.qpsolvers_ import available_solvers, solve_qpsolvers
+from offboard.planning.diagnosis import Diagnosis, diagnose, static_conflicts
 from offboard.planning.errors import InfeasibleMission, PlanningError
 from offboard.planning.formulation import (
     Layout,
@@ -56,6 +56,11 @@ class PlannerSettings:
         if self.backend not in BACKENDS:
             raise ValueError(
                 f"backend = {self.backend!r}: expected one of {', '.join(BACKENDS)}"
+            )
+        if self.backend == "qpsolvers" and self.qp_solver not in available_solvers():
+            raise ValueError(
+                f"qp_solver = {self.qp_solver!r}: expected an installed QP solver, "
+                f"one of {', '.join(available_solvers())}"
             )
         if not 0 < self.tf_tolerance < 1:
             raise ValueError(
@@ -111,6 +116,8 @@ def _socp_feasible(s: PlannerSettings):
 def diagnose_mission(m: Mission, s: PlannerSettings = PlannerSettings()) -> Diagnosis:
     """The diagnosis of a mission that failed to plan with ``s``."""
     feasible, tf_min = _socp_feasible(s)
+    if static_conflicts(m):
+        return diagnose(m, feasible, tf_min)
     if s.backend != "clarabel" and feasible(m):
         return Diagnosis(
             ("thrust_facets",),
@@ -168,6 +175,8 @@ def plan(mission: Mission, settings: PlannerSettings = PlannerSettings()) -> Pla
         SolverFailed: the solver stopped without an answer.
     """
     t0 = time.perf_counter()
+    if static_conflicts(mission):  # provable without a solver, at any tf
+        raise InfeasibleMission(diagnose_mission(mission, settings))
     probe = lambda m: _solve(m, settings)  # noqa: E731
     if mission.time_mode is TimeMode.FIXED:
         found, solves = probe(mission), 1

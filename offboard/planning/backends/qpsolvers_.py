@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 import qpsolvers
@@ -44,7 +45,9 @@ def solve_qpsolvers(p: ConeProgram, solver: str = "clarabel") -> ConeSolution:
         P=p.P, q=p.q, G=A[ineq].tocsc(), h=p.b[ineq], A=A[eq].tocsc(), b=p.b[eq]
     )
     t0 = time.perf_counter()
-    sol = qpsolvers.solve_problem(problem, solver=solver)
+    with warnings.catch_warnings():  # the status below says what they would
+        warnings.simplefilter("ignore")
+        sol = qpsolvers.solve_problem(problem, solver=solver)
     solve_s = time.perf_counter() - t0
     found = bool(sol.found) and sol.x is not None
     n = p.shape[1]
