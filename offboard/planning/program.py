@@ -131,6 +131,20 @@ class ConeProgram:
 _CONE_ORDER = (Cone.ZERO, Cone.NONNEG, Cone.SOC)
 
 
+def _csc(
+    rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]
+) -> sp.csc_matrix:
+    """CSC from triplets without duplicates (the blocks never repeat an entry).
+
+    Sorting by (column, row) directly is several times cheaper than scipy's
+    general COO conversion, which matters at 1-3 ms per plan.
+    """
+    order = np.lexsort((rows, cols))
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cols, minlength=shape[1]), out=indptr[1:])
+    return sp.csc_matrix((vals[order], rows[order], indptr), shape=shape)
+
+
 def assemble(
     blocks: list[Block], q: np.ndarray, P: sp.csc_matrix | None = None
 ) -> ConeProgram:
@@ -138,12 +152,11 @@ def assemble(
     ordered = [b for cone in _CONE_ORDER for b in blocks if b.cone is cone and b.size]
     offsets = np.cumsum([0] + [b.size for b in ordered])
     rows = np.concatenate([b.rows + o for b, o in zip(ordered, offsets, strict=False)])
-    A = sp.csc_matrix(
-        (
-            np.concatenate([b.vals for b in ordered]),
-            (rows, np.concatenate([b.cols for b in ordered])),
-        ),
-        shape=(int(offsets[-1]), len(q)),
+    A = _csc(
+        rows,
+        np.concatenate([b.cols for b in ordered]),
+        np.concatenate([b.vals for b in ordered]),
+        (int(offsets[-1]), len(q)),
     )
     spans = tuple(
         BlockSpan(b.name, b.cone, int(o), int(o + b.size), b.node, b.group, b.soc_dim)

@@ -1,0 +1,44 @@
+"""The import rules: offboard and sitl meet only in protocol; planning is pure."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def imported_packages(folder: str) -> dict[str, set[str]]:
+    """Top-level package of every import in each file under ``folder``."""
+    found = {}
+    for path in (ROOT / folder).rglob("*.py"):
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                names.add(node.module)
+        found[str(path.relative_to(ROOT))] = names
+    return found
+
+
+@pytest.mark.parametrize(
+    ("folder", "forbidden"),
+    [
+        ("offboard", {"sitl"}),
+        ("sitl", {"offboard"}),
+        ("protocol", {"offboard", "sitl"}),
+        ("offboard/planning", {"protocol", "sitl", "pymavlink", "rerun", "socket"}),
+    ],
+)
+def test_forbidden_imports(folder, forbidden):
+    """No file of ``folder`` imports a forbidden package."""
+    for path, names in imported_packages(folder).items():
+        tops = {n.split(".")[0] for n in names}
+        assert not tops & forbidden, f"{path} imports {sorted(tops & forbidden)}"
+
+
+def test_the_checker_sees_imports():
+    """The walker finds this project's own imports (so the rule is not vacuous)."""
+    planning = imported_packages("offboard/planning")
+    assert any("offboard.mission" in names for names in planning.values())
