@@ -1,0 +1,301 @@
+"""One emulated Crazyflie: rigid body + motors + onboard firmware, in 1 ms ticks.
+
+The MAVLink server codes against `Vehicle`. Each 1 ms physics tick:
+
+1. if a stabilizer tick is due (every 1000/``main_hz`` physics ticks): the
+   firmware runs, in its order (crazyflie.md §2): sensors (true body rate
+   through the gyro low-pass; attitude from an ideal estimator), commander
+   and supervisor (`sitl.commander`), controller
+   (`sitl.attitude_controller`), power distribution (`sitl.mixer`); the
+   motor commands are then held until the next stabilizer tick;
+2. the rigid body advances 1 ms (`sitl.dynamics`) with the commanded
+   thrusts (`sitl.thrust_map`) through the motor lag.
+
+Frames: world x, y horizontal, z up; body FLU; ``q_world_body`` =
+[w, x, y, z]. SI units, except the firmware's own: setpoint fields (deg,
+deg/s, counts) and motor commands (counts).
+
+``set_motors_enabled(False)`` is the emulator's "disarmed": motor commands
+are forced to 0 after the mixer, whatever the setpoints (the firmware does
+not know; its PIDs still run and see thrust as commanded). A Crazyflie
+auto-arms, so a new `Vehicle` starts with the motors enabled.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Sequence
+
+from sitl.attitude_controller import AttitudeController
+from sitl.commander import Commander, CommanderState, LegacySetpoint
+from sitl.dynamics import RigidBody
+from sitl.mixer import mix_plus_2014, mix_x_legacy, motor_layout
+from sitl.pid import LowPass2
+from sitl.profile import Profile
+from sitl.thrust_map import thrust_function
+
+_DEG = 180.0 / math.pi
+
+
+class Vehicle:
+    """A Crazyflie-like vehicle core: setpoints in, physics and telemetry out."""
+
+    DT = 0.001
+    """Physics tick, s."""
+
+    def __init__(
+        self,
+        profile: Profile,
+        position_world: Sequence[float] = (0.0, 0.0, 0.0),
+        yaw_world: float = 0.0,
+        seed: int | None = None,
+    ):
+        """Boot a vehicle at rest, level, motors stopped.
+
+        Args:
+            profile: the vehicle (`sitl.profile.load_profile`).
+            position_world: start position, m (z <= 0: on the ground).
+            yaw_world: start heading, rad (counter-clockwise from world +x).
+            seed: seed of the vehicle's random generator (for sensor noise;
+                the core is deterministic today).
+        """
+        self.profile = profile
+        air = profile.airframe
+        self._layout = motor_layout(air.configuration, air.arm_m)
+        self._body = RigidBody(
+            air,
+            self._layout,
+            profile.thrust_map.torque_per_thrust_m,
+            profile.motor_time_constant_s,
+            self.DT,
+        )
+        half = 0.5 * yaw_world
+        q = (math.cos(half), 0.0, 0.0, math.sin(half))
+        self._body.set_state(tuple(position_world), (0.0, 0.0, 0.0), q)
+        self._thrust_n = thrust_function(profile.thrust_map)
+        self._controller = AttitudeController(profile.controller, profile.rates)
+        self._commander = Commander(profile)
+        rates = profile.rates
+        self._main_div = 1000 // rates.main_hz
+        cutoff = profile.controller.gyro_lowpass_hz
+        self._gyro_lpf = None
+        if cutoff > 0.0:
+            self._gyro_lpf = tuple(LowPass2(rates.main_hz, cutoff) for _ in range(3))
+        self._mixer_plus = profile.mixer.kind == "plus-2014"
+        self._idle = profile.mixer.idle_command
+        self._accel = self._body.specific_force_body_g
+        self._tick = 0
+        self._step = 0  # the firmware's stabilizer step counter
+        self._gyro = (0.0, 0.0, 0.0)  # deg/s, FLU, filtered
+        self._motors = (0, 0, 0, 0)
+        self._targets = (0.0, 0.0, 0.0, 0.0)
+        self._motors_enabled = True
+        self._last_setpoint: LegacySetpoint | None = None
+        self.rng = random.Random(seed)
+
+    # -- inputs -------------------------------------------------------------
+
+    def set_setpoint(self, sp: LegacySetpoint) -> None:
+        """A legacy RPYT packet arrives now (vehicle time `t`)."""
+        self._commander.receive(sp, self._tick)
+        self._last_setpoint = sp
+
+    def set_motors_enabled(self, enabled: bool) -> None:
+        """Enable (armed) or force to 0 (disarmed) the four motor commands."""
+        self._motors_enabled = bool(enabled)
+
+    def step(
+        self, n: int = 1, external_force_world: Sequence[float] = (0.0, 0.0, 0.0)
+    ) -> None:
+        """Advance ``n`` ticks of 1 ms.
+
+        Args:
+            n: number of ticks.
+            external_force_world: a force on the body's centre of mass,
+                world frame, N, held over the ``n`` ticks (wind, a tether).
+        """
+        ex, ey, ez = (float(c) for c in external_force_world)
+        body_step = self._body.step
+        main_div = self._main_div
+        for _ in range(n):
+            if self._tick % main_div == 0:
+                self._firmware_tick()
+            f1, f2, f3, f4 = self._targets
+            body_step(f1, f2, f3, f4, ex, ey, ez)
+            self._tick += 1
+
+    def set_state(
+        self,
+        position_world: Sequence[float],
+        velocity_world: Sequence[float] = (0.0, 0.0, 0.0),
+        q_world_body: Sequence[float] = (1.0, 0.0, 0.0, 0.0),
+        omega_body: Sequence[float] = (0.0, 0.0, 0.0),
+        motor_thrusts_n: Sequence[float] | None = None,
+    ) -> None:
+        """Place the vehicle (an emulator hook for tests and scenarios).
+
+        The firmware is not told: its filters and PIDs keep their state.
+
+        Args:
+            position_world: m (z <= 0: on the ground, lying flat).
+            velocity_world: m/s.
+            q_world_body: [w, x, y, z].
+            omega_body: FLU, rad/s.
+            motor_thrusts_n: the four motors' current (lagged) thrusts, N;
+                ``None`` keeps them.
+        """
+        self._body.set_state(
+            tuple(position_world),
+            tuple(velocity_world),
+            tuple(q_world_body),
+            tuple(omega_body),
+        )
+        if motor_thrusts_n is not None:
+            self._body.thrusts[:] = [float(f) for f in motor_thrusts_n]
+
+    # -- the firmware ---------------------------------------------------------
+
+    def _firmware_tick(self) -> None:
+        self._step += 1
+        step = self._step
+        body = self._body
+        lpf = self._gyro_lpf
+        gx, gy, gz = body.wx * _DEG, body.wy * _DEG, body.wz * _DEG
+        if lpf is not None:
+            gx = lpf[0].update(gx)
+            gy = lpf[1].update(gy)
+            gz = lpf[2].update(gz)
+        gyro = self._gyro = (gx, gy, gz)
+        cmd = self._commander
+        cmd.update(step, self._tick, self._motors, self._accel)
+        thrust = cmd.thrust
+        ctrl = self._controller
+        attitude = (0.0, 0.0, 0.0)
+        if ctrl.needs_attitude(step, thrust):
+            attitude = self._attitude_deg()
+        ctrl.update(step, thrust, (cmd.roll, cmd.pitch, cmd.yaw_rate), attitude, gyro)
+        if thrust == 0 or not cmd.motors_allowed or not self._motors_enabled:
+            self._motors = (0, 0, 0, 0)
+            self._targets = (0.0, 0.0, 0.0, 0.0)
+            return
+        mix = mix_plus_2014 if self._mixer_plus else mix_x_legacy
+        motors = self._motors = mix(
+            ctrl.thrust, ctrl.roll_out, ctrl.pitch_out, ctrl.yaw_out, self._idle
+        )
+        f = self._thrust_n
+        self._targets = (f(motors[0]), f(motors[1]), f(motors[2]), f(motors[3]))
+
+    def _attitude_deg(self) -> tuple[float, float, float]:
+        """The estimator's roll, legacy pitch (nose up > 0), yaw, deg (ideal)."""
+        roll, pitch, yaw = self.euler_world()
+        return roll * _DEG, -pitch * _DEG, yaw * _DEG
+
+    # -- state ------------------------------------------------------------------
+
+    @property
+    def t(self) -> float:
+        """Vehicle time since construction, s."""
+        return self._tick * self.DT
+
+    @property
+    def position_world(self) -> tuple[float, float, float]:
+        """Position, world, m."""
+        b = self._body
+        return (b.px, b.py, b.pz)
+
+    @property
+    def velocity_world(self) -> tuple[float, float, float]:
+        """Velocity, world, m/s."""
+        b = self._body
+        return (b.vx, b.vy, b.vz)
+
+    @property
+    def accel_world(self) -> tuple[float, float, float]:
+        """Acceleration over the last tick, world, m/s^2 (gravity included)."""
+        b = self._body
+        return (b.ax, b.ay, b.az)
+
+    @property
+    def q_world_body(self) -> tuple[float, float, float, float]:
+        """Attitude [w, x, y, z], rotating body FLU vectors into the world."""
+        b = self._body
+        return (b.qw, b.qx, b.qy, b.qz)
+
+    @property
+    def omega_body(self) -> tuple[float, float, float]:
+        """True body rate, FLU, rad/s."""
+        b = self._body
+        return (b.wx, b.wy, b.wz)
+
+    @property
+    def gyro_body_filtered(self) -> tuple[float, float, float]:
+        """The body rate the controller saw last (gyro low-pass), FLU, rad/s."""
+        gx, gy, gz = self._gyro
+        return (gx / _DEG, gy / _DEG, gz / _DEG)
+
+    @property
+    def specific_force_body_g(self) -> tuple[float, float, float]:
+        """Ideal accelerometer reading, body FLU, g."""
+        return self._body.specific_force_body_g()
+
+    @property
+    def motor_commands(self) -> tuple[int, int, int, int]:
+        """Motor commands M1..M4 sent to the motors, counts (0 ... 65535)."""
+        return self._motors
+
+    @property
+    def motor_thrusts_n(self) -> tuple[float, float, float, float]:
+        """Actual thrust of M1..M4 (after the motor lag), N."""
+        f = self._body.thrusts
+        return (f[0], f[1], f[2], f[3])
+
+    @property
+    def motors_enabled(self) -> bool:
+        """Whether the emulator lets the motors run (`set_motors_enabled`)."""
+        return self._motors_enabled
+
+    @property
+    def landed(self) -> bool:
+        """On the ground, with less thrust (vertical) than weight."""
+        return self._body.on_ground
+
+    @property
+    def commander_state(self) -> CommanderState:
+        """What the commander / supervisor does with the setpoints."""
+        return self._commander.state
+
+    @property
+    def thrust_locked(self) -> bool:
+        """Thrust ignored until a thrust == 0 packet (profiles with a lock)."""
+        return self._commander.thrust_locked
+
+    @property
+    def crashed(self) -> bool:
+        """A touchdown was faster than the profile's crash speed (latched)."""
+        return self._body.crashed
+
+    @property
+    def tumbled(self) -> bool:
+        """The firmware's tumble detector stopped the motors (latched)."""
+        return self._commander.state is CommanderState.TUMBLED
+
+    @property
+    def last_setpoint(self) -> LegacySetpoint | None:
+        """The last packet received, as received (``None`` before any)."""
+        return self._last_setpoint
+
+    def euler_world(self) -> tuple[float, float, float]:
+        """ZYX Euler angles of ``q_world_body``: (roll, pitch, yaw), rad.
+
+        Roll about body x (> 0: right side down), pitch about body y (FLU:
+        > 0 is nose **down**; the firmware's legacy pitch is its negative),
+        yaw about world z (> 0: counter-clockwise from above).
+        """
+        b = self._body
+        w, x, y, z = b.qw, b.qx, b.qy, b.qz
+        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        s = 2.0 * (w * y - z * x)
+        pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return roll, pitch, yaw
