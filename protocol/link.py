@@ -221,11 +221,14 @@ class UdpLink:
         """The socket's file descriptor, for an outer ``select``."""
         return self._socket().fileno()
 
-    def send(self, msg: Message) -> bool:
+    def send(self, msg: Message, via: Codec | None = None) -> bool:
         """Encode and send one message to the peer.
 
         Args:
             msg: A message dataclass of ``protocol.messages``.
+            via: encode with this codec instead of the link's own: another
+                component of the same system sharing the socket (e.g. a
+                motion-capture component beside the autopilot).
 
         Returns:
             True if sent; False if no peer has spoken yet (udpin) or the
@@ -237,7 +240,7 @@ class UdpLink:
         self._socket()
         if self._peer is None:
             return False
-        frame = self.codec.encode(msg)
+        frame = (via or self.codec).encode(msg)
         if not self._send_datagram(frame, self._peer):
             return False
         self._counters.frames_sent += 1

@@ -1,22 +1,97 @@
-"""The ``sitl`` command line (the vehicle emulator).
+"""The ``sitl`` command: run one emulated Crazyflie as a MAVLink vehicle.
 
-The emulator itself is not built yet (issue 3); until then the command
-says so and exits with status 2 instead of pretending to be a vehicle.
+    sitl [--profile cf1-2014|cf21] [--link udpout:127.0.0.1:14540] [--speed K]
+         [--mocap-rate HZ] [--mocap-noise M] [--signing-key FILE] [--tlog FILE]
+
+It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
+socket and the tlog) and logs one line per state change to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from pathlib import Path
+
+from protocol.errors import ProtocolError
+from sitl.mocap import MocapConfig
+from sitl.profile import ProfileError, profile_names
+from sitl.runner import Sitl, SitlConfig
+from sitl.server import ServerConfig
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sitl", description=__doc__.split("\n")[0])
+    p.add_argument("--profile", default="cf21", choices=profile_names())
+    p.add_argument(
+        "--link",
+        default="udpout:127.0.0.1:14540",
+        help="udpout:HOST:PORT (send to a listener) or udpin:HOST:PORT",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="vehicle time runs K times faster than wall time",
+    )
+    p.add_argument("--mocap-rate", type=float, default=100.0, help="Hz")
+    p.add_argument("--mocap-noise", type=float, default=0.001, help="m, per axis")
+    p.add_argument("--mocap-latency", type=float, default=0.0, help="s")
+    p.add_argument("--sysid", type=int, default=1)
+    p.add_argument(
+        "--start",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="start position, world m (z up)",
+    )
+    p.add_argument("--signing-key", type=Path)
+    p.add_argument("--tlog", type=Path)
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=float("inf"),
+        help="stop after this much vehicle time, s",
+    )
+    p.add_argument("--seed", type=int)
+    return p  # fmt: skip
+
+
+def config_from_args(a: argparse.Namespace) -> SitlConfig:
+    """The run configuration from parsed arguments."""
+    return SitlConfig(
+        profile=a.profile,
+        link=a.link,
+        speed=a.speed,
+        mocap=MocapConfig(
+            rate_hz=a.mocap_rate, noise_m=a.mocap_noise, latency_s=a.mocap_latency
+        ),
+        server=ServerConfig(system_id=a.sysid),
+        start_world=tuple(a.start),
+        signing_key=a.signing_key,
+        tlog=a.tlog,
+        duration_s=a.duration,
+        seed=a.seed,
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sitl`` console script."""
-    parser = argparse.ArgumentParser(prog="sitl", description=__doc__.split("\n")[0])
-    parser.parse_args(argv)
-    print("sitl: the vehicle emulator is not implemented yet", file=sys.stderr)
-    return 2
+    """Entry point of the ``sitl`` console script; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        sitl = Sitl(config_from_args(args))
+    except (ValueError, ProtocolError, ProfileError, OSError) as exc:
+        print(f"sitl: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    sitl.run(stop)
+    return 0
 
 
 if __name__ == "__main__":

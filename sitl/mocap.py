@@ -56,6 +56,13 @@ class Mocap:
         self.taken = 0
         self.dropped = 0
 
+    @property
+    def next_sample_t(self) -> float:
+        """Vehicle time of the next sample or delivery, s."""
+        if self._in_flight:
+            return min(self._next_t, self._in_flight[0][0])
+        return self._next_t
+
     def _lost(self, t: float) -> bool:
         in_outage = any(a <= t < b for a, b in self.config.outages)
         return in_outage or self._rng.random() < self.config.dropout_p

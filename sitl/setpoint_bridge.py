@@ -78,14 +78,17 @@ def validate(target: AttitudeTarget) -> None:
             f"type_mask = {mask}: expected attitude and thrust in use (a Crazyflie "
             "legacy setpoint needs both)"
         )
-    values = [*target.q_ned_frd, *target.body_rates_frd, target.thrust]
-    if not all(math.isfinite(v) for v in values):
-        raise SetpointRejected(f"setpoint {values}: expected finite numbers")
+    fields = {"q": target.q_ned_frd, "body rates": target.body_rates_frd}
+    for name, values in fields.items():
+        if not all(math.isfinite(v) for v in values):
+            raise SetpointRejected(f"{name} = {list(values)}: expected finite numbers")
+    if not math.isfinite(target.thrust):
+        raise SetpointRejected(f"thrust = {target.thrust}: expected a finite number")
     norm = math.sqrt(sum(c * c for c in target.q_ned_frd))
     if abs(norm - 1.0) > Q_NORM_TOLERANCE:
         raise SetpointRejected(
-            f"q = {list(target.q_ned_frd)} (norm {norm:.6f}): expected a unit "
-            f"quaternion within {Q_NORM_TOLERANCE}"
+            f"q norm {norm:.6f}: expected a unit quaternion (within "
+            f"{Q_NORM_TOLERANCE}), q = {list(target.q_ned_frd)}"
         )
     if not 0.0 <= target.thrust <= 1.0:
         raise SetpointRejected(f"thrust = {target.thrust}: expected 0 <= thrust <= 1")

@@ -51,8 +51,9 @@ class Result(enum.IntEnum):
 class FailsafeConfig:
     """Timeouts, s (PX4 parameter names in brackets)."""
 
-    offboard_loss_s: float = 0.5
-    """[COM_OF_LOSS_T] matches the Crazyflie's 0.5 s commander level-out."""
+    offboard_loss_s: float = 0.4
+    """[COM_OF_LOSS_T] just inside the Crazyflie's 0.5 s commander level-out,
+    so the controlled descent takes over before the firmware's watchdog."""
     disarm_after_land_s: float = 2.0
     """[COM_DISARM_LAND]"""
     disarm_preflight_s: float = 10.0

@@ -23,15 +23,15 @@ def test_offboard_refused_without_setpoints_and_accepted_with_them():
     sm.on_setpoint(0.0)  # a stale stream does not count
     sm2 = StateMachine()
     sm2.on_setpoint(0.0)
-    assert sm2.request_mode(0.51, Mode.OFFBOARD).result is Result.TEMPORARILY_REJECTED
+    assert sm2.request_mode(0.41, Mode.OFFBOARD).result is Result.TEMPORARILY_REJECTED
 
 
 def test_offboard_loss_switches_to_land_after_the_timeout():
     """The failsafe fires once the newest setpoint is older than COM_OF_LOSS_T."""
     sm = armed_in_offboard()
-    sm.update(0.5, landed=False)
+    sm.update(0.4, landed=False)
     assert sm.mode is Mode.OFFBOARD
-    sm.update(0.501, landed=False)
+    sm.update(0.401, landed=False)
     assert sm.mode is Mode.LAND
     assert "lost" in sm.failsafe
     assert any("failsafe" in e for e in sm.take_events())

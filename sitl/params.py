@@ -1,0 +1,92 @@
+"""The vehicle's parameters as a MAVLink parameter table.
+
+Ground stations download every parameter on connect (``PARAM_REQUEST_LIST``)
+and show or set them by name. The emulator publishes its profile (mass,
+arm, loop rates, controller gains in the firmware's own units) and its
+failsafe timeouts, all as REAL32 (so no INT32 byte-wise encoding is
+involved). Profile values are read-only: a ``PARAM_SET`` on one is answered
+with its unchanged value (and a STATUSTEXT from the server); the failsafe
+timeouts (``COM_*``) can be set.
+
+Names follow the firmware's parameter groups where one exists
+(``pid_rate.roll_kp`` -> ``RATE_ROLL_KP``); MAVLink allows 16 characters.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+
+from sitl.profile import PidGains, Profile
+from sitl.state_machine import FailsafeConfig
+
+PARAM_TYPE_REAL32 = 9
+"""MAV_PARAM_TYPE_REAL32."""
+
+WRITABLE = {
+    "COM_OF_LOSS_T": "offboard_loss_s",
+    "COM_DISARM_LAND": "disarm_after_land_s",
+    "COM_DISARM_PRFLT": "disarm_preflight_s",
+}
+"""Settable parameter -> `FailsafeConfig` field."""
+
+
+def _pid(prefix: str, gains: PidGains | None) -> Iterator[tuple[str, float]]:
+    if gains is None:
+        return
+    yield f"{prefix}_KP", gains.kp
+    yield f"{prefix}_KI", gains.ki
+    yield f"{prefix}_KD", gains.kd
+    yield f"{prefix}_ILIM", gains.integral_limit
+
+
+def profile_params(profile: Profile) -> dict[str, float]:
+    """The read-only parameters of ``profile``, in a stable order."""
+    air, c, r = profile.airframe, profile.controller, profile.rates
+    table = {
+        "CF_MASS": air.mass_kg,
+        "CF_ARM": air.arm_m,
+        "CF_MOTOR_TAU": profile.motor_time_constant_s,
+        "RATE_MAIN_HZ": float(r.main_hz),
+        "RATE_ATT_HZ": float(r.attitude_hz),
+        "RATE_RATE_HZ": float(r.rate_hz),
+        "CMD_THRUST_MIN": float(profile.commander.thrust_min),
+        "CMD_THRUST_MAX": float(profile.commander.thrust_max),
+        "CMD_WDT_LEVEL": profile.commander.level_out_s,
+        "CMD_WDT_CUT": profile.commander.shutdown_s,
+        "GYRO_LPF_HZ": c.gyro_lowpass_hz,
+    }
+    for prefix, gains in (
+        ("RATE_ROLL", c.roll_rate),
+        ("RATE_PITCH", c.pitch_rate),
+        ("RATE_YAW", c.yaw_rate),
+        ("ATT_ROLL", c.roll_angle),
+        ("ATT_PITCH", c.pitch_angle),
+        ("ATT_YAW", c.yaw_angle),
+    ):
+        table.update(_pid(prefix, gains))
+    return table
+
+
+class ParamTable:
+    """Name -> value, with the failsafe timeouts writable."""
+
+    def __init__(self, profile: Profile, failsafe: FailsafeConfig):
+        self._fixed = profile_params(profile)
+        self.failsafe = failsafe
+
+    def values(self) -> dict[str, float]:
+        """All parameters, in index order."""
+        live = {
+            name: float(getattr(self.failsafe, field))
+            for name, field in WRITABLE.items()
+        }
+        return self._fixed | live
+
+    def set(self, name: str, value: float) -> bool:
+        """Set a writable parameter; False if ``name`` is read-only or unknown."""
+        field = WRITABLE.get(name)
+        if field is None or not value >= 0:
+            return False
+        self.failsafe = dataclasses.replace(self.failsafe, **{field: float(value)})
+        return True

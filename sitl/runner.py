@@ -1,0 +1,126 @@
+"""The emulator's loop: vehicle ticks, MAVLink in and out, on the vehicle clock.
+
+Each pass: drain the socket (answers go out at once), then advance the
+vehicle in 1 ms ticks up to the next event (a telemetry message, the 100 Hz
+control tick, a mocap sample) or to what the clock says is due, whichever
+is first, then send what became due. When the vehicle is ahead of the
+clock the loop waits on the socket, so a setpoint is handled as soon as it
+arrives. Vehicle time runs ``speed`` times faster than wall time.
+
+`Sitl.run` returns when asked to stop (SIGINT/SIGTERM in the CLI, a
+``stop`` event in tests, or ``duration_s`` of vehicle time), and always
+closes the socket and the tlog.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from protocol.codec import Codec
+from protocol.link import UdpLink
+from protocol.signing import SigningConfig, load_signing_key
+from protocol.tlog import TlogWriter
+from sitl.clock import VehicleClock
+from sitl.mocap import Mocap, MocapConfig
+from sitl.profile import load_profile
+from sitl.server import Outgoing, ServerConfig, VehicleServer
+from sitl.vehicle import Vehicle
+
+MAX_TICKS_PER_PASS = 20
+"""Vehicle ms advanced between two looks at the socket."""
+
+
+@dataclass(frozen=True)
+class SitlConfig:
+    """Everything one emulator process needs."""
+
+    profile: str = "cf21"
+    link: str = "udpout:127.0.0.1:14540"
+    speed: float = 1.0
+    mocap: MocapConfig = field(default_factory=MocapConfig)
+    server: ServerConfig = field(default_factory=ServerConfig)
+    start_world: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    signing_key: Path | None = None
+    tlog: Path | None = None
+    duration_s: float = float("inf")
+    seed: int | None = None
+
+
+def _log(t: float, text: str) -> None:
+    print(f"sitl t={t:9.3f} {text}", file=sys.stderr, flush=True)
+
+
+class Sitl:
+    """One emulated vehicle on one UDP link."""
+
+    def __init__(self, config: SitlConfig):
+        self.config = config
+        self.vehicle = Vehicle(
+            load_profile(config.profile), config.start_world, seed=config.seed
+        )
+        self.server = VehicleServer(self.vehicle, config.server)
+        self.mocap = Mocap(config.mocap, seed=config.seed)
+        signing = None
+        if config.signing_key is not None:
+            signing = SigningConfig(key=load_signing_key(config.signing_key))
+        ids = config.server
+        self._codec = Codec(ids.system_id, ids.component_id, signing)
+        self._mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
+        self._tlog = TlogWriter(config.tlog) if config.tlog else None
+        self.link = UdpLink(config.link, self._codec, self._tlog)
+        self.clock = VehicleClock(config.speed)
+
+    def _send(self, out: list[Outgoing]) -> None:
+        for o in out:
+            self.link.send(o.message, via=self._mocap_codec if o.from_mocap else None)
+
+    def _receive(self, timeout_s: float) -> None:
+        now = self.vehicle.t
+        for rx in self.link.recv(timeout_s):
+            self._send(self.server.handle(rx, now))
+
+    def _advance(self, until: float) -> None:
+        """Step the vehicle to ``until`` (s), stopping at every event."""
+        v, server, mocap = self.vehicle, self.server, self.mocap
+        while v.t + 5e-4 < until:
+            stop = min(until, server.next_event(), mocap.next_sample_t)
+            ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - v.t) / v.DT)))
+            v.step(ticks)
+            now = v.t
+            mocap.observe(now, v.position_world)
+            for sample in mocap.poll(now):
+                self._send(
+                    [server.mocap_message(sample.t_sample, sample.position_world)]
+                )
+            if server.control_due(now):
+                server.control(now)
+                for event in server.take_events():
+                    _log(now, event)
+            self._send(server.telemetry_due(now))
+
+    def run(self, stop: threading.Event | None = None) -> None:
+        """Run until ``stop`` is set or ``duration_s`` of vehicle time has passed."""
+        _log(0.0, f"{self.vehicle.profile.name} on {self.config.link}"
+                  f" at {self.config.speed:g}x")  # fmt: skip
+        try:
+            while (
+                not (stop and stop.is_set()) and self.vehicle.t < self.config.duration_s
+            ):
+                due = min(self.clock.due(), self.config.duration_s)
+                if due - self.vehicle.t < self.vehicle.DT:
+                    wait = self.clock.wall_until(self.vehicle.t + self.vehicle.DT)
+                    self._receive(min(wait, 0.05))
+                    continue
+                self._receive(0.0)
+                self._advance(min(due, self.vehicle.t + MAX_TICKS_PER_PASS * 1e-3))
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Close the socket and flush the tlog (idempotent)."""
+        self.link.close()
+        if self._tlog is not None:
+            self._tlog.close()

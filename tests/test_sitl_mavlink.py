@@ -1,0 +1,215 @@
+"""The emulator as a MAVLink vehicle, over real UDP on 127.0.0.1."""
+
+import math
+import struct
+import time
+
+import pytest
+from sitl_harness import running_sitl
+
+from protocol.messages import (
+    AttitudeTarget,
+    AutopilotVersion,
+    CommandAck,
+    ExtendedSysState,
+    FileTransferProtocol,
+    Heartbeat,
+    HomePosition,
+    LocalPositionNed,
+    MissionCount,
+    MissionRequestList,
+    Odometry,
+    ParamRequestList,
+    ParamSet,
+    ParamValue,
+    Ping,
+    SetAttitudeTarget,
+    StatusText,
+    Timesync,
+)
+from protocol.modes import BaseMode, mode_name
+
+ARM, SET_MODE, SET_INTERVAL, REQUEST_MESSAGE = 400, 176, 511, 512
+LEVEL = (1.0, 0.0, 0.0, 0.0)
+
+
+def setpoint(thrust=0.3, q=LEVEL, mask=7, target=1) -> SetAttitudeTarget:
+    return SetAttitudeTarget(
+        time_boot_ms=0, target_system=target, target_component=1,
+        type_mask=mask, q_ned_frd=q, thrust=thrust,
+    )  # fmt: skip
+
+
+def test_heartbeat_identity_and_streams():
+    """A PX4 quadrotor heartbeat at 1 Hz and the telemetry streams a GCS needs."""
+    with running_sitl() as c:
+        got = c.pump(2.2)
+    beats = [r for r in got if isinstance(r.message, Heartbeat)]
+    assert 2 <= len(beats) <= 3
+    hb = beats[0].message
+    assert (beats[0].src_system, beats[0].src_component) == (1, 1)
+    assert (hb.type, hb.autopilot) == (2, 12)
+    assert hb.base_mode & BaseMode.CUSTOM_MODE_ENABLED
+    assert not hb.base_mode & BaseMode.SAFETY_ARMED
+    assert mode_name(hb.custom_mode) == "AUTO.LOITER"
+    names = {type(r.message).__name__ for r in got}
+    assert names >= {
+        "AttitudeQuaternion", "Attitude", "LocalPositionNed", "Odometry",
+        "ExtendedSysState", "SysStatus", "BatteryStatus",
+    }  # fmt: skip
+    odo = [r for r in got if isinstance(r.message, Odometry)]
+    assert all(r.src_component == 197 for r in odo)
+    assert len(odo) == pytest.approx(220, rel=0.15)  # 100 Hz mocap
+    assert all(math.isnan(v) for v in odo[0].message.vel_frd)
+    assert all(math.isnan(v) for v in odo[0].message.q_ned_frd)
+    landed = [r.message for r in got if isinstance(r.message, ExtendedSysState)]
+    assert landed[0].landed_state == 1  # on the ground
+
+
+def test_commands_are_acked_to_the_requester():
+    """Arm/disarm accepted, unknown command UNSUPPORTED, ACK addressed to us."""
+    with running_sitl() as c:
+        ack = c.command(ARM, 1.0)
+        assert ack.result == 0 and (ack.target_system, ack.target_component) == (
+            245,
+            190,
+        )
+        c.wait_for(Heartbeat, lambda r: r.message.base_mode & BaseMode.SAFETY_ARMED)
+        assert c.command(ARM, 0.0).result == 0
+        assert c.command(31000).result == 3  # MAV_CMD_USER_1: unsupported
+        ack = c.command(REQUEST_MESSAGE, 148)
+        assert ack.result == 0
+        c.wait_for(AutopilotVersion, lambda r: r.message.capabilities & 8192)
+        assert c.command(REQUEST_MESSAGE, 242).result == 0
+        c.wait_for(HomePosition)
+
+
+def test_offboard_needs_setpoints_and_loss_triggers_land():
+    """OFFBOARD refused without a stream, accepted with one; loss -> AUTO.LAND."""
+    with running_sitl() as c:
+        refused = c.command(SET_MODE, 1, 6)
+        assert refused.result == 1  # TEMPORARILY_REJECTED
+        c.wait_for(StatusText, lambda r: "Offboard" in r.message.text)
+        stream = lambda: c.send(setpoint(0.75))  # noqa: E731
+        c.stream_for(0.5, lambda: setpoint(0.75))
+        assert c.command(SET_INTERVAL, 0, 20_000, during=stream).result == 0
+        assert c.command(SET_MODE, 1, 6, during=stream).result == 0
+        assert c.command(ARM, 1.0, during=stream).result == 0
+        c.wait_for(
+            LocalPositionNed, lambda r: r.message.pos_ned[2] < -0.3, during=stream
+        )
+        last = time.monotonic()
+        c.wait_for(Heartbeat, lambda r: mode_name(r.message.custom_mode) == "AUTO.LAND")
+        assert 0.35 <= time.monotonic() - last <= 0.5
+        assert "failsafe" in c.log()
+
+
+@pytest.mark.parametrize(
+    ("bad", "word"),
+    [
+        (setpoint(q=(math.nan, 0.0, 0.0, 0.0), thrust=0.71), "finite"),
+        (setpoint(q=(0.9, 0.0, 0.0, 0.0), thrust=0.72), "unit"),
+        (setpoint(thrust=1.5), "thrust"),
+        (setpoint(mask=32, thrust=0.74), "type_mask"),
+        (setpoint(mask=128, thrust=0.75), "type_mask"),
+    ],
+)
+def test_bad_setpoints_are_rejected_and_never_applied(bad, word):
+    """Each bad setpoint gets a STATUSTEXT naming the field; the target stays."""
+    with running_sitl() as c:
+        c.send(setpoint(0.3))
+        c.wait_for(AttitudeTarget, lambda r: r.message.thrust == pytest.approx(0.3))
+        c.send(bad)
+        first = c.wait_for(StatusText, lambda r: "rejected" in r.message.text).message
+        rest = [r.message for r in c.pump(0.2) if isinstance(r.message, StatusText)]
+        text = first.text + "".join(m.text for m in rest if m.id == first.id)
+        assert word in text
+        reports = [
+            r.message.thrust
+            for r in c.pump(0.4)
+            if isinstance(r.message, AttitudeTarget)
+        ]
+        assert reports and all(t == pytest.approx(0.3) for t in reports)
+
+
+def test_setpoint_for_another_system_is_ignored():
+    """A setpoint addressed to sysid 7 neither applies nor raises a STATUSTEXT."""
+    with running_sitl() as c:
+        c.send(setpoint(0.3))
+        c.wait_for(AttitudeTarget, lambda r: r.message.thrust == pytest.approx(0.3))
+        c.send(setpoint(0.9, target=7))
+        got = c.pump(0.4)
+        assert not [r for r in got if isinstance(r.message, StatusText)]
+        thrusts = [
+            r.message.thrust for r in got if isinstance(r.message, AttitudeTarget)
+        ]
+        assert thrusts and all(t == pytest.approx(0.3) for t in thrusts)
+
+
+def test_ping_timesync_params_missions_and_ftp():
+    """The housekeeping a ground station relies on, each answered correctly."""
+    with running_sitl() as c:
+        c.send(Ping(time_usec=123, seq=7))
+        pong = c.wait_for(Ping).message
+        assert (pong.time_usec, pong.seq, pong.target_system) == (123, 7, 245)
+        c.send(Timesync(tc1=0, ts1=555))
+        ts = c.wait_for(Timesync, lambda r: r.message.ts1 == 555).message
+        assert ts.tc1 > 0
+        c.send(ParamRequestList(target_system=1, target_component=1))
+        first = c.wait_for(ParamValue).message
+        values = [first] + [
+            r.message for r in c.pump(0.5) if isinstance(r.message, ParamValue)
+        ]
+        assert len({v.param_id for v in values}) == first.param_count
+        assert {"RATE_ROLL_KP", "ATT_ROLL_KP", "CF_MASS", "COM_OF_LOSS_T"} <= {
+            v.param_id for v in values
+        }
+        c.send(ParamSet(target_system=1, target_component=1, param_id="COM_OF_LOSS_T",
+                        param_value=0.3, param_type=9))  # fmt: skip
+        echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "COM_OF_LOSS_T")
+        assert echo.message.param_value == pytest.approx(0.3)
+        c.send(ParamSet(target_system=1, target_component=1, param_id="CF_MASS",
+                        param_value=1.0, param_type=9))  # fmt: skip
+        echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "CF_MASS")
+        assert echo.message.param_value == pytest.approx(0.029)
+        c.send(MissionRequestList(target_system=1, target_component=1))
+        assert c.wait_for(MissionCount).message.count == 0
+        request = struct.pack("<HBBBBBBI", 4, 0, 4, 0, 0, 0, 0, 0).ljust(251, b"\0")
+        c.send(FileTransferProtocol(target_system=1, target_component=1,
+                                    payload=request))  # fmt: skip
+        nak = c.wait_for(FileTransferProtocol).message.payload
+        seq, _, opcode, size, req_opcode = struct.unpack_from("<HBBBB", nak)
+        assert (seq, opcode, req_opcode, nak[12]) == (5, 129, 4, 10)
+
+
+def test_accelerated_clock_stamps_vehicle_time():
+    """At 5x, vehicle timestamps advance about 5 s per wall second."""
+    with running_sitl(speed=5.0) as c:
+        got = [r for r in c.pump(1.0) if isinstance(r.message, LocalPositionNed)]
+    stamps = [r.message.time_boot_ms for r in got]
+    assert (stamps[-1] - stamps[0]) / 1000 == pytest.approx(5.0, rel=0.15)
+
+
+def test_disarmed_vehicle_ignores_thrust_and_ack_denies_disarm_in_air():
+    """Setpoints do not spin a disarmed vehicle; disarm in the air is DENIED."""
+    with running_sitl() as c:
+        stream = lambda: c.send(setpoint(0.8))  # noqa: E731
+        c.pump(0.3)
+        got = [
+            r.message for r in c.pump(0.5) if isinstance(r.message, LocalPositionNed)
+        ]
+        assert all(abs(m.pos_ned[2]) < 1e-6 for m in got)
+        c.stream_for(0.5, lambda: setpoint(0.8))
+        got = [
+            r.message for r in c.pump(0.2) if isinstance(r.message, LocalPositionNed)
+        ]
+        assert all(abs(m.pos_ned[2]) < 1e-6 for m in got)  # disarmed: no climb
+        c.stream_for(0.2, lambda: setpoint(0.8))
+        assert c.command(SET_MODE, 1, 6, during=stream).result == 0
+        assert c.command(ARM, 1.0, during=stream).result == 0
+        c.wait_for(
+            LocalPositionNed, lambda r: r.message.pos_ned[2] < -0.2, during=stream
+        )
+        ack = c.command(ARM, 0.0, during=stream)
+        assert ack.result == 2  # DENIED in the air
+        assert isinstance(ack, CommandAck)
