@@ -260,8 +260,17 @@ def test_help_mentions_plan():
     assert "plan" in proc.stdout
 
 
-def test_sitl_is_a_placeholder():
-    """The sitl entry point says it is not implemented and exits 2 (issue 3)."""
-    proc = _run(module="sitl.cli")
+def test_sitl_runs_for_a_duration_and_exits_cleanly():
+    """``sitl --duration`` runs the vehicle that long in vehicle time, exits 0."""
+    proc = _run("--duration", "0.5", "--speed", "5", "--link", "udpout:127.0.0.1:9",
+                module="sitl")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "cf21 on udpout:127.0.0.1:9 at 5x" in proc.stderr
+
+
+def test_sitl_bad_arguments_exit_2():
+    """An unknown profile or a malformed link is refused with exit code 2."""
+    assert _run("--profile", "cf9", module="sitl").returncode == 2
+    proc = _run("--link", "tcp:1.2.3.4:5", "--duration", "0.1", module="sitl")
     assert proc.returncode == 2
-    assert "not implemented" in proc.stderr
+    assert "tcp:1.2.3.4:5" in proc.stderr
