@@ -7,10 +7,12 @@ import time
 import pytest
 from sitl_harness import running_sitl
 
+from protocol.codec import Codec
 from protocol.messages import (
     AttitudeTarget,
     AutopilotVersion,
     CommandAck,
+    CommandLong,
     ExtendedSysState,
     FileTransferProtocol,
     Heartbeat,
@@ -28,6 +30,7 @@ from protocol.messages import (
     Timesync,
 )
 from protocol.modes import BaseMode, mode_name
+from protocol.signing import SigningConfig, write_signing_key
 
 ARM, SET_MODE, SET_INTERVAL, REQUEST_MESSAGE = 400, 176, 511, 512
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -213,3 +216,34 @@ def test_disarmed_vehicle_ignores_thrust_and_ack_denies_disarm_in_air():
         ack = c.command(ARM, 0.0, during=stream)
         assert ack.result == 2  # DENIED in the air
         assert isinstance(ack, CommandAck)
+
+
+def test_sigterm_exits_cleanly_and_the_tlog_reads_back(tmp_path):
+    """SIGTERM ends the SITL with status 0; its tlog holds both directions."""
+    from pymavlink import mavutil
+
+    tlog = tmp_path / "vehicle.tlog"
+    with running_sitl("--tlog", str(tlog)) as c:
+        assert c.command(ARM, 1.0).result == 0
+        c.pump(0.3)
+        c.process.terminate()
+        assert c.process.wait(timeout=5) == 0
+    log = mavutil.mavlink_connection(str(tlog))
+    types = set()
+    while (msg := log.recv_match()) is not None:
+        types.add(msg.get_type())
+    log.close()
+    assert {"HEARTBEAT", "COMMAND_LONG", "COMMAND_ACK", "ATTITUDE_QUATERNION"} <= types
+
+
+def test_signed_vehicle_refuses_unsigned_commands(tmp_path):
+    """With a key, unsigned commands get no answer; signed ones are acked."""
+    key_file = tmp_path / "key.hex"
+    key = write_signing_key(key_file)
+    with running_sitl("--signing-key", str(key_file)) as c:
+        c.send(CommandLong(target_system=1, target_component=1, command=ARM, param1=1))
+        got = c.pump(0.5)
+        assert got and not [r for r in got if isinstance(r.message, CommandAck)]
+        assert all(r.raw[2] & 0x01 for r in got)  # its frames carry signatures
+        c.link.codec = Codec(245, 190, SigningConfig(key=key))
+        assert c.command(ARM, 1.0).result == 0
