@@ -40,6 +40,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--mocap-rate", type=float, default=100.0, help="Hz")
     p.add_argument("--mocap-noise", type=float, default=0.001, help="m, per axis")
     p.add_argument("--mocap-latency", type=float, default=0.0, help="s")
+    p.add_argument(
+        "--mocap-dropout",
+        type=float,
+        default=0.0,
+        help="probability that a sample is lost",
+    )
+    p.add_argument(
+        "--attitude-noise",
+        type=float,
+        default=0.0,
+        help="rad, std of the attitude estimate's noise (0: ideal)",
+    )
     p.add_argument("--sysid", type=int, default=1)
     p.add_argument(
         "--start",
@@ -68,8 +80,12 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         link=a.link,
         speed=a.speed,
         mocap=MocapConfig(
-            rate_hz=a.mocap_rate, noise_m=a.mocap_noise, latency_s=a.mocap_latency
+            rate_hz=a.mocap_rate,
+            noise_m=a.mocap_noise,
+            latency_s=a.mocap_latency,
+            dropout_p=a.mocap_dropout,
         ),
+        attitude_noise_rad=a.attitude_noise,
         server=ServerConfig(system_id=a.sysid),
         start_world=tuple(a.start),
         signing_key=a.signing_key,

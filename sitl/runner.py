@@ -47,6 +47,7 @@ class SitlConfig:
     tlog: Path | None = None
     duration_s: float = float("inf")
     seed: int | None = None
+    attitude_noise_rad: float = 0.0
 
 
 def _log(t: float, text: str) -> None:
@@ -59,7 +60,10 @@ class Sitl:
     def __init__(self, config: SitlConfig):
         self.config = config
         self.vehicle = Vehicle(
-            load_profile(config.profile), config.start_world, seed=config.seed
+            load_profile(config.profile),
+            config.start_world,
+            seed=config.seed,
+            attitude_noise_rad=config.attitude_noise_rad,
         )
         self.server = VehicleServer(self.vehicle, config.server)
         self.mocap = Mocap(config.mocap, seed=config.seed)

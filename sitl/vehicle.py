@@ -50,6 +50,7 @@ class Vehicle:
         position_world: Sequence[float] = (0.0, 0.0, 0.0),
         yaw_world: float = 0.0,
         seed: int | None = None,
+        attitude_noise_rad: float = 0.0,
     ):
         """Boot a vehicle at rest, level, motors stopped.
 
@@ -57,8 +58,10 @@ class Vehicle:
             profile: the vehicle (`sitl.profile.load_profile`).
             position_world: start position, m (z <= 0: on the ground).
             yaw_world: start heading, rad (counter-clockwise from world +x).
-            seed: seed of the vehicle's random generator (for sensor noise;
-                the core is deterministic today).
+            seed: seed of the vehicle's random generator (sensor noise).
+            attitude_noise_rad: standard deviation of white Gaussian noise on
+                each Euler angle the controller sees, rad (0: an ideal
+                estimate, the default).
         """
         self.profile = profile
         air = profile.airframe
@@ -93,6 +96,7 @@ class Vehicle:
         self._motors_enabled = True
         self._last_setpoint: LegacySetpoint | None = None
         self.rng = random.Random(seed)
+        self._attitude_noise_deg = attitude_noise_rad * _DEG
 
     # -- inputs -------------------------------------------------------------
 
@@ -187,9 +191,18 @@ class Vehicle:
         self._targets = (f(motors[0]), f(motors[1]), f(motors[2]), f(motors[3]))
 
     def _attitude_deg(self) -> tuple[float, float, float]:
-        """The estimator's roll, legacy pitch (nose up > 0), yaw, deg (ideal)."""
+        """The estimator's roll, legacy pitch (nose up > 0), yaw, deg.
+
+        Ideal, plus white noise of ``attitude_noise_rad`` when configured.
+        """
         roll, pitch, yaw = self.euler_world()
-        return roll * _DEG, -pitch * _DEG, yaw * _DEG
+        out = (roll * _DEG, -pitch * _DEG, yaw * _DEG)
+        sigma = self._attitude_noise_deg
+        if sigma > 0.0:
+            gauss = self.rng.gauss
+            out = (out[0] + gauss(0.0, sigma), out[1] + gauss(0.0, sigma),
+                   out[2] + gauss(0.0, sigma))  # fmt: skip
+        return out
 
     # -- state ------------------------------------------------------------------
 
