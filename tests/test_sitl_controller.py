@@ -6,37 +6,15 @@ import math
 import numpy as np
 import pytest
 from scipy import signal
+from vehicle_helpers import fly, hovering
 
 from sitl.attitude_controller import AttitudeController
 from sitl.commander import CommanderState, LegacySetpoint
 from sitl.pid import LowPass2, Pid
 from sitl.profile import PidGains, load_profile
-from sitl.thrust_map import hover_command, thrust_function
 from sitl.vehicle import Vehicle
 
 PROFILES = ["cf1-2014", "cf21"]
-
-
-def hovering(profile_or_name, z: float = 5.0) -> tuple[Vehicle, int]:
-    """A vehicle at ``z`` with its motors already at hover thrust, lock released."""
-    profile = (
-        load_profile(profile_or_name)
-        if isinstance(profile_or_name, str)
-        else profile_or_name
-    )
-    u = round(hover_command(profile))
-    vehicle = Vehicle(profile, (0.0, 0.0, z))
-    thrust = thrust_function(profile.thrust_map)(u)
-    vehicle.set_state((0.0, 0.0, z), motor_thrusts_n=[thrust] * 4)
-    vehicle.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, 0))
-    return vehicle, u
-
-
-def fly(vehicle: Vehicle, sp: LegacySetpoint, seconds: float) -> None:
-    """Send ``sp`` every 10 ms for ``seconds``."""
-    for _ in range(round(seconds * 100)):
-        vehicle.set_setpoint(sp)
-        vehicle.step(10)
 
 
 # -- PID law ------------------------------------------------------------------------

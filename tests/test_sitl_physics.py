@@ -6,6 +6,7 @@ from importlib import resources
 
 import numpy as np
 import pytest
+from vehicle_helpers import fly, hovering
 
 from sitl.commander import LegacySetpoint
 from sitl.dynamics import GRAVITY_M_S2, RigidBody
@@ -31,24 +32,6 @@ def body_of(name: str, tau: float | None = None) -> RigidBody:
         profile.thrust_map.torque_per_thrust_m,
         profile.motor_time_constant_s if tau is None else tau,
     )
-
-
-def hovering(name: str, z: float = 5.0) -> tuple[Vehicle, int]:
-    """A vehicle at ``z`` with its motors already at hover thrust, lock released."""
-    profile = load_profile(name)
-    u = round(hover_command(profile))
-    vehicle = Vehicle(profile, (0.0, 0.0, z))
-    thrust = thrust_function(profile.thrust_map)(u)
-    vehicle.set_state((0.0, 0.0, z), motor_thrusts_n=[thrust] * 4)
-    vehicle.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, 0))
-    return vehicle, u
-
-
-def fly(vehicle: Vehicle, sp: LegacySetpoint, seconds: float) -> None:
-    """Send ``sp`` every 10 ms for ``seconds``."""
-    for _ in range(round(seconds * 100)):
-        vehicle.set_setpoint(sp)
-        vehicle.step(10)
 
 
 # -- profiles -----------------------------------------------------------------
