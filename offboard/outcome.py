@@ -1,0 +1,41 @@
+"""How a flight ended: a named outcome and its exit code."""
+
+from __future__ import annotations
+
+import enum
+
+
+class Outcome(enum.Enum):
+    """The result of ``offboard fly``; the value is what the summary prints."""
+
+    COMPLETED = "completed"
+    """Took off, flew the mission, held, landed and disarmed."""
+    INTERRUPTED = "interrupted"
+    """Ctrl-C / SIGTERM: the runner landed the vehicle and disarmed it first."""
+    NO_VEHICLE = "no_vehicle"
+    """No heartbeat from a vehicle before the connect deadline."""
+    PREFLIGHT_FAILED = "preflight_failed"
+    """Stale telemetry, estimator not converged, or the vehicle far from the start."""
+    PLAN_INFEASIBLE = "plan_infeasible"
+    """The mission, take-off or landing could not be planned."""
+    OFFBOARD_REJECTED = "offboard_rejected"
+    """The vehicle refused OFFBOARD within the deadline."""
+    ARM_REJECTED = "arm_rejected"
+    """The vehicle refused to arm within the deadline."""
+    TELEMETRY_LOST = "telemetry_lost"
+    """No telemetry for more than the silence limit (0.5 s) in flight."""
+    ESTIMATOR_STALE = "estimator_stale"
+    """No accepted motion-capture fix for longer than the estimator allows."""
+    OFFBOARD_LOST = "offboard_lost"
+    """The vehicle left OFFBOARD (its failsafe, or a pilot) during the flight."""
+    TRACKING_DIVERGED = "tracking_diverged"
+    """The position error against the plan exceeded the limit."""
+    DISARM_FAILED = "disarm_failed"
+    """Landed, but the vehicle did not disarm within the deadline."""
+
+    @property
+    def exit_code(self) -> int:
+        """0 for COMPLETED, 130 for INTERRUPTED (as a shell reports SIGINT), else 1."""
+        if self is Outcome.COMPLETED:
+            return 0
+        return 130 if self is Outcome.INTERRUPTED else 1
