@@ -59,7 +59,7 @@ CONTROL_PERIOD_S = 0.01
 STREAM_IDS = {
     0: "HEARTBEAT", 1: "SYS_STATUS", 30: "ATTITUDE", 31: "ATTITUDE_QUATERNION",
     32: "LOCAL_POSITION_NED", 83: "ATTITUDE_TARGET", 147: "BATTERY_STATUS",
-    245: "EXTENDED_SYS_STATE",
+    242: "HOME_POSITION", 245: "EXTENDED_SYS_STATE",
 }  # fmt: skip
 CAPABILITIES = 2 | 4 | 8 | 64 | 8192
 """PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_ATTITUDE_TARGET, MAVLINK2."""
@@ -360,8 +360,6 @@ class VehicleServer:
                 uid=self.config.system_id,
             )
             return Outgoing(version)
-        if msg_id == 242:
-            return Outgoing(telemetry.home_position(self._home))
         name = STREAM_IDS.get(msg_id)
         return Outgoing(self._stream(name, s)) if name else None
 
@@ -375,6 +373,8 @@ class VehicleServer:
             return telemetry.sys_status(s, armable=self._armable())
         if name == "BATTERY_STATUS":
             return telemetry.battery_status()
+        if name == "HOME_POSITION":
+            return telemetry.home_position(self._home)
         builders = {
             "HEARTBEAT": telemetry.heartbeat,
             "ATTITUDE_QUATERNION": telemetry.attitude_quaternion,

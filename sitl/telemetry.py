@@ -50,6 +50,7 @@ DEFAULT_INTERVALS_S: dict[str, float] = {
     "EXTENDED_SYS_STATE": 1.0,
     "SYS_STATUS": 1.0,
     "BATTERY_STATUS": 1.0,
+    "HOME_POSITION": 2.0,
 }
 """Stream periods, vehicle s (SET_MESSAGE_INTERVAL changes them)."""
 

@@ -46,6 +46,8 @@ HEARTBEAT_WAIT_S = 3.0
 """A state change shows in the next 1 Hz heartbeat; MAVSDK's offboard grace."""
 OFFBOARD_HOLD_S = 2.2
 """How long OFFBOARD must stay while MAVSDK streams (two heartbeats)."""
+CONNECT_S = 15.0
+"""Bound on ``System.connect``: it returns once mavsdk_server found a vehicle."""
 FLIGHT_S = 40.0
 """Bound on the whole MAVSDK session, connection included."""
 
@@ -128,7 +130,13 @@ async def samples_for(stream: AsyncGenerator[T, None], seconds: float) -> list[T
 
 async def fly(drone: System, port: int, log: IO[str]) -> None:
     """The MAVSDK session: connect, check telemetry, arm, offboard, disarm."""
-    await asyncio.wait_for(drone.connect(f"udpin://127.0.0.1:{port}"), 15.0)
+    try:
+        await asyncio.wait_for(drone.connect(f"udpin://127.0.0.1:{port}"), CONNECT_S)
+    except TimeoutError:
+        raise AssertionError(
+            f"mavsdk_server found no vehicle within {CONNECT_S} s; SITL log:\n"
+            + read_log(log)
+        ) from None
     await first(drone.core.connection_state(), lambda s: s.is_connected)
 
     pv = await first(drone.telemetry.position_velocity_ned())
@@ -166,6 +174,7 @@ async def fly(drone: System, port: int, log: IO[str]) -> None:
 
 
 @pytest.mark.timeout(60)
+@pytest.mark.filterwarnings("ignore:path is deprecated:DeprecationWarning")
 def test_mavsdk_arms_flies_offboard_and_disarms():
     """MAVSDK 3.17.4 connects, reads telemetry, holds OFFBOARD 2 s and disarms."""
     udp_port = free_port(socket.SOCK_DGRAM, "127.0.0.1")
