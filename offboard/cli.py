@@ -2,10 +2,14 @@
 
 ``offboard plan MISSION [--backend clarabel|qpsolvers] [--json]`` plans a
 mission file (or a shipped mission by name: ``offboard plan table_4_2``)
-and prints a summary, or one JSON object with ``--json``.
+and prints a summary, or one JSON object with ``--json``. Exit codes: 0
+planned; 1 the mission is infeasible (the diagnosis is printed); 2 bad
+input (mission file or arguments); 3 the solver failed.
 
-Exit codes: 0 planned; 1 the mission is infeasible (the diagnosis is
-printed); 2 bad input (mission file or arguments); 3 the solver failed.
+``offboard fly MISSION --connect udpin:0.0.0.0:14540 [--profile ...]``
+flies it on a MAVLink vehicle (`offboard.runner`); progress goes to
+stderr, the summary to stdout. Exit codes: 0 completed, 130 interrupted
+(landed first), 1 any other outcome, 2 bad input.
 """
 
 from __future__ import annotations
@@ -14,11 +18,16 @@ import argparse
 import dataclasses
 import json
 import math
+import signal
 import sys
+import threading
 from collections.abc import Sequence
+from pathlib import Path
 
+from offboard.attitude import YawMode
 from offboard.mission import Mission, MissionError, TimeMode
 from offboard.mission_file import load_mission, shipped_missions
+from offboard.outcome import Outcome
 from offboard.planning import (
     InfeasibleMission,
     Plan,
@@ -26,6 +35,9 @@ from offboard.planning import (
     SolverFailed,
     plan,
 )
+from offboard.runner import FlyConfig, Runner
+from offboard.thrust_map import thrust_map_names
+from protocol.errors import ProtocolError
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_SOLVER = 0, 1, 2, 3
 
@@ -46,7 +58,54 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="override [time].steps")
     p.add_argument("--tf", help='override [time].tf: seconds, "min" or "min_fuel"')
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _fly_parser(sub)
     return parser
+
+
+def _fly_parser(sub) -> None:
+    f = sub.add_parser("fly", help="fly a mission on a MAVLink vehicle")
+    f.add_argument("mission", help="mission file or shipped name")
+    f.add_argument(
+        "--connect",
+        default="udpin:0.0.0.0:14540",
+        help="udpin:HOST:PORT (listen) or udpout:HOST:PORT",
+    )
+    f.add_argument(
+        "--profile",
+        default="cf1-2014",
+        choices=thrust_map_names(),
+        help="the vehicle's thrust map",
+    )
+    f.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
+    f.add_argument("--sysid", type=int, help="the vehicle's system id")
+    f.add_argument("--tlog", type=Path, help="write the MAVLink traffic here")
+    f.add_argument("--signing-key", type=Path, help="MAVLink 2 signing key file")
+    f.add_argument("--yaw", choices=[m.name.lower() for m in YawMode], default="hold")
+    f.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run_fly(args: argparse.Namespace) -> int:
+    """``offboard fly``: returns the exit code of the outcome."""
+    config = FlyConfig(
+        mission=args.mission, connect=args.connect, profile=args.profile,
+        rate_hz=args.rate, sysid=args.sysid, tlog=args.tlog,
+        signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
+    )  # fmt: skip
+    stop = threading.Event()
+    try:
+        runner = Runner(config, stop, lambda text: print(text, file=sys.stderr))
+    except (MissionError, ValueError, OSError, ProtocolError) as exc:
+        _error(args, "bad_input", str(exc))
+        return EXIT_BAD_INPUT
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    summary = runner.run()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:16s} {value}")
+    return Outcome(summary["outcome"]).exit_code
 
 
 def _override(m: Mission, steps: int | None, tf: str | None) -> Mission:
@@ -141,6 +200,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "plan":
         return run_plan(args)
+    if args.command == "fly":
+        return run_fly(args)
     return EXIT_BAD_INPUT  # pragma: no cover - argparse enforces the choices
 
 

@@ -88,8 +88,22 @@ class FlightPlan:
                 return s
         return self.segments[-1]
 
-    def reference(self, t: float) -> Reference:
-        """Reference state and feed-forward at flight time ``t``."""
+    def reference(self, t: float, ff_lead_s: float = 0.0) -> Reference:
+        """Reference state at flight time ``t``, feed-forward ``ff_lead_s`` later.
+
+        The lead lets the feed-forward anticipate the onboard attitude loop's
+        lag (the vehicle tilts ~0.1-0.2 s after it is asked to); the position
+        and velocity references are not shifted.
+        """
+        ref = self._reference(t)
+        if ff_lead_s <= 0.0:
+            return ref
+        ahead = self._reference(t + ff_lead_s)
+        same = ahead.segment == ref.segment
+        return Reference(ref.position, ref.velocity, ahead.u if same else ref.u,
+                         ref.segment)  # fmt: skip
+
+    def _reference(self, t: float) -> Reference:
         s = self.segment_at(t)
         if s.plan is None:  # a hold, or a constant-velocity descent
             vel = np.zeros(3) if s.hold_velocity is None else s.hold_velocity
@@ -98,6 +112,26 @@ class FlightPlan:
         tau = t - s.start_t
         pos, vel, u = s.plan.sample(tau)
         return Reference(pos, vel, u, s.name)
+
+
+def with_margins(mission: Mission, thrust_margin: float, tilt_margin: float) -> Mission:
+    """``mission`` with its thrust range narrowed and its tilt cone shrunk.
+
+    A fuel-optimal plan rides its thrust bounds (bang-bang) and its cone,
+    leaving the tracking feedback nothing to act with. The runner plans with
+    ``thrust_margin`` (a share of the range, at each end) and ``tilt_margin``
+    (rad) kept back; the tracker still limits its command to the true
+    envelope. The plan stays lossless-convex and feasible for the vehicle.
+    """
+    v = mission.vehicle
+    span = v.thrust_max - v.thrust_min
+    tight = dataclasses.replace(
+        v,
+        thrust_min=v.thrust_min + thrust_margin * span,
+        thrust_max=v.thrust_max - thrust_margin * span,
+        tilt_max=v.tilt_max - tilt_margin,
+    )
+    return dataclasses.replace(mission, vehicle=tight)
 
 
 def transfer_plan(

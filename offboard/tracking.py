@@ -66,20 +66,20 @@ class TrackingGains:
     """Gains of ``U = Kp e_p + Kd e_v + Ki e_i + U_ff``, per world axis.
 
     The defaults put the outer loop well below the Crazyflie's onboard
-    attitude loop, which rises in about 0.27-0.43 s (a first-order lag of
-    0.12-0.2 s, i.e. 5-8 rad/s). Horizontally, where every change of ``U``
-    waits for that loop, the PD pair is a critically-damped-ish double
-    integrator at ``omega = 2.0`` rad/s, ``zeta = 0.9`` (``kp = omega^2 =
-    4.0``, ``kd = 2 zeta omega = 3.6``); with the attitude lag modelled as
-    ``1 / (tau s + 1)`` the closed loop keeps a damping of 0.78 at
-    ``tau = 0.12`` s and 0.5 at ``tau = 0.2`` s. Vertically the collective
-    thrust acts directly (motor lag ~0.03 s), so z is a little stiffer:
-    ``omega = 2.5`` rad/s, ``zeta = 0.9`` (``kp = 6.25``, ``kd = 4.5``). The
-    z integral, ``ki = 1.5``, adds a slow real pole near -0.3 rad/s (about
-    3 s): it removes a constant bias (thrust-map error, battery sag) without
-    disturbing the transient, and leaves the PD poles nearly where they were
-    (damping still 0.94). The horizontal ``ki = 1.0`` is used only with
-    ``integral_axes = "all"`` (pole near -0.35 rad/s). ``integral_limit =
+    attitude loop, which rises in about 0.27 s (current firmware) to 0.43 s
+    (the 2014 gains, with 10 % overshoot): a lag of 0.12-0.2 s. Every
+    horizontal change of ``U`` waits for that loop, so the horizontal PD
+    pair is slow and over-damped: ``kp = 2.0``, ``kd = 3.0`` (``omega =
+    1.41`` rad/s, ``zeta = 1.06``). Flown in the SITL on Table 4.2 with the
+    2014 profile this gave the smallest final error (1.5 cm after a 2 s
+    hold, against 4.7 cm with ``omega = 2``, ``zeta = 0.9`` and 15 cm with
+    ``kp = 4``, ``kd = 2``, which rings at the attitude loop's period).
+    Vertically the collective thrust acts directly (motor lag ~0.03 s), so
+    z is stiffer: ``omega = 2.5`` rad/s, ``zeta = 0.9`` (``kp = 6.25``,
+    ``kd = 4.5``). The z integral, ``ki = 1.5``, adds a slow real pole near
+    -0.3 rad/s (about 3 s): it removes a constant bias (thrust-map error,
+    battery sag) without disturbing the transient. The horizontal ``ki =
+    1.0`` is used only with ``integral_axes = "all"``. ``integral_limit =
     2.0`` m/s^2, about 20 % of gravity, covers a 20 % thrust-map error and
     at most ~11 degrees of horizontal tilt.
 
@@ -94,8 +94,8 @@ class TrackingGains:
             ``Ki e_i`` on each axis, m/s^2 (>= 0).
     """
 
-    kp: FloatArray = field(default_factory=lambda: np.array([4.0, 4.0, 6.25]))
-    kd: FloatArray = field(default_factory=lambda: np.array([3.6, 3.6, 4.5]))
+    kp: FloatArray = field(default_factory=lambda: np.array([2.0, 2.0, 6.25]))
+    kd: FloatArray = field(default_factory=lambda: np.array([3.0, 3.0, 4.5]))
     ki: FloatArray = field(default_factory=lambda: np.array([1.0, 1.0, 1.5]))
     integral_axes: IntegralAxes = "z"
     integral_limit: float = 2.0
@@ -273,11 +273,21 @@ class TrackingController:
     """
 
     def __init__(self, gains: TrackingGains, envelope: Envelope) -> None:
-        self.gains = gains
-        self.envelope = envelope
+        self._gains = gains
+        self._envelope = envelope
         self._ki = gains.ki_active
         self._integral = np.zeros(3)
         self._t_prev: float | None = None
+
+    @property
+    def gains(self) -> TrackingGains:
+        """The PID gains (fixed for the controller's life)."""
+        return self._gains
+
+    @property
+    def envelope(self) -> Envelope:
+        """The vehicle's bounds on ``U``."""
+        return self._envelope
 
     def reset(self) -> None:
         """Forget the integral and the previous time (the next update is a first)."""
@@ -317,18 +327,18 @@ class TrackingController:
             raise ValueError(f"t = {t!r} s: before the previous update {self._t_prev}")
         e_pos = _vec3(ref_pos, "ref_pos") - _vec3(est_pos, "est_pos")
         e_vel = _vec3(ref_vel, "ref_vel") - _vec3(est_vel, "est_vel")
-        base = self.gains.kp * e_pos + self.gains.kd * e_vel + _vec3(ref_u, "ref_u")
+        base = self._gains.kp * e_pos + self._gains.kd * e_vel + _vec3(ref_u, "ref_u")
         dt = 0.0 if self._t_prev is None else t - self._t_prev
-        limit = self.gains.integral_limit
+        limit = self._gains.integral_limit
         candidate = np.clip(self._integral + self._ki * e_pos * dt, -limit, limit)
         raw = base + candidate
-        u = self.envelope.limit(raw)
+        u = self._envelope.limit(raw)
         excess = raw - u
         if np.linalg.norm(excess) > _SATURATION_TOL:
             deepens = (candidate - self._integral) * excess > 0.0
             candidate = np.where(deepens, self._integral, candidate)
             raw = base + candidate
-            u = self.envelope.limit(raw)
+            u = self._envelope.limit(raw)
         self._integral = candidate
         self._t_prev = t
         return TrackingCommand(

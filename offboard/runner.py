@@ -1,0 +1,421 @@
+"""``offboard fly``: the session that flies a mission over MAVLink.
+
+Phases, each with a deadline (vehicle seconds unless said otherwise):
+
+1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
+   the first autopilot heard, or ``--sysid``.
+2. preflight: fresh telemetry, the estimator converged on motion capture,
+   and the vehicle on the ground below the mission's start (then a take-off
+   is planned) or hovering near the start; the whole flight is planned.
+3. pre-stream: idle setpoints (level, zero thrust) for ``prestream_s``;
+   then OFFBOARD is requested (retried every 0.5 s) and the vehicle armed.
+4. fly: take-off, mission, hold, landing and touchdown (`offboard.flight_plan`)
+   at ``rate_hz`` setpoints per vehicle second; then disarm.
+
+Faults in flight -- telemetry silent for ``telemetry_timeout_s``, no
+motion-capture fix for ``stale_limit_s``, the vehicle out of OFFBOARD, the
+position error beyond ``tracking_limit_m`` -- end the flight with a named
+`Outcome`: the runner stops sending setpoints and sends one NAV_LAND, so
+the vehicle's own failsafe (its offboard-loss landing) takes over; the
+runner never resumes. Ctrl-C (``stop`` set) in flight plans a landing from
+the current state and flies it before exiting (outcome INTERRUPTED).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from offboard.attitude import YawMode
+from offboard.estimation import ObserverParams, VelocityObserver, vehicle_accel_world
+from offboard.flight_log import FlightLog
+from offboard.flight_plan import FlightPlan, build_flight, landing_from, with_margins
+from offboard.guidance import Guidance, Setpoint
+from offboard.mission import Mission
+from offboard.mission_file import load_mission
+from offboard.outcome import Outcome
+from offboard.planning import InfeasibleMission, plan
+from offboard.thrust_map import load_thrust_map
+from offboard.vehicle_state import VehicleState
+from protocol.codec import Codec
+from protocol.link import UdpLink
+from protocol.messages import CommandLong, Heartbeat, SetAttitudeTarget
+from protocol.signing import SigningConfig, load_signing_key
+from protocol.tlog import TlogWriter
+
+CMD_NAV_LAND, CMD_DO_SET_MODE, CMD_ARM_DISARM = 21, 176, 400
+PX4_OFFBOARD = 6
+OWN_SYSID, OWN_COMPID = 245, 191  # MAV_COMP_ID_ONBOARD_COMPUTER
+RETRY_S = 0.5
+PROGRESS_S = 0.5
+"""Flight-time interval of the progress lines, s."""
+
+
+@dataclass(frozen=True)
+class FlyConfig:
+    """Everything ``offboard fly`` needs."""
+
+    mission: str
+    connect: str = "udpin:0.0.0.0:14540"
+    profile: str = "cf1-2014"
+    rate_hz: float = 100.0
+    sysid: int | None = None
+    tlog: Path | None = None
+    signing_key: Path | None = None
+    yaw_mode: YawMode = YawMode.HOLD
+    hold_s: float = 2.0
+    thrust_scale: float = 1.0
+    ff_lead_s: float = 0.1
+    thrust_margin: float = 0.1
+    tilt_margin_deg: float = 5.0
+    connect_timeout_s: float = 10.0
+    preflight_timeout_s: float = 5.0
+    mode_timeout_s: float = 3.0
+    prestream_s: float = 1.0
+    telemetry_timeout_s: float = 0.5
+    stale_limit_s: float = 0.5
+    tracking_limit_m: float = 0.5
+    start_tolerance_m: float = 0.3
+
+
+class FlightEnded(Exception):
+    """Raised inside the session to end the flight with an outcome."""
+
+    def __init__(self, outcome: Outcome, reason: str):
+        super().__init__(reason)
+        self.outcome = outcome
+        self.reason = reason
+
+
+class Runner:
+    """One flight of one mission against one vehicle."""
+
+    def __init__(
+        self,
+        config: FlyConfig,
+        stop: threading.Event | None = None,
+        progress: Callable[[str], None] | None = None,
+    ):
+        self.config = config
+        self.stop = stop or threading.Event()
+        self.progress = progress or (lambda _text: None)
+        self.mission: Mission = load_mission(config.mission)
+        self.thrust_map = load_thrust_map(config.profile).scaled(config.thrust_scale)
+        signing = None
+        if config.signing_key is not None:
+            signing = SigningConfig(key=load_signing_key(config.signing_key))
+        self._tlog = TlogWriter(config.tlog) if config.tlog else None
+        self.link = UdpLink(config.connect, Codec(OWN_SYSID, OWN_COMPID, signing),
+                            self._tlog)  # fmt: skip
+        self.state = VehicleState(config.sysid)
+        self.observer = VelocityObserver(ObserverParams())
+        self.log = FlightLog(self.mission.name, config.profile)
+        self.guidance = Guidance(self.mission.vehicle, self.thrust_map,
+                                 yaw_mode=config.yaw_mode)  # fmt: skip
+        self.flight: FlightPlan | None = None
+        self._flight_t0 = 0.0
+        self._next_heartbeat = 0.0
+        self._last_u = np.zeros(3)
+        self._in_flight = False
+        self._landing = False
+        self._next_progress = 0.0
+
+    # ---- the session ------------------------------------------------------
+
+    def run(self) -> dict[str, object]:
+        """Fly; return the summary (``outcome`` first). Never raises for a fault."""
+        outcome = Outcome.COMPLETED
+        try:
+            self._connect()
+            self._preflight()
+            self._enter_offboard_and_arm()
+            self._fly()
+            self._disarm()
+        except FlightEnded as end:
+            outcome = end.outcome
+            self.log.reason = end.reason
+            self._abandon()
+        finally:
+            self.link.close()
+            if self._tlog is not None:
+                self._tlog.close()
+        self.progress(f"outcome: {outcome.value} {self.log.reason}")
+        return self.log.summary(outcome)
+
+    def _connect(self) -> None:
+        end = time.monotonic() + self.config.connect_timeout_s
+        next_beat = 0.0
+        while not (self.state.system_id is not None and self.state.clock.synced):
+            if time.monotonic() >= next_beat:  # a udpout link must speak first
+                next_beat = time.monotonic() + 1.0
+                self._send_heartbeat()
+            if time.monotonic() > end:
+                limit = self.config.connect_timeout_s
+                raise FlightEnded(
+                    Outcome.NO_VEHICLE, f"no heartbeat within {limit:g} s"
+                )
+            if self.stop.is_set():
+                raise FlightEnded(Outcome.INTERRUPTED, "interrupted while connecting")
+            self._receive(0.05)
+        self.progress(f"connected to system {self.state.system_id}")
+
+    def _preflight(self) -> None:
+        mission_plan = self._plan_mission()
+        self._tick_until(
+            lambda t: self._estimate_ready(t),
+            self.config.preflight_timeout_s,
+            Outcome.PREFLIGHT_FAILED,
+            "no converged motion-capture estimate",
+        )
+        est = self.observer.estimate(self._now())
+        ground = self._ground_position(est.position_world)
+        try:
+            self.flight = build_flight(self.mission, mission_plan, ground,
+                                       self.config.hold_s)  # fmt: skip
+        except InfeasibleMission as exc:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+        self.log.fuel_planned = mission_plan.fuel
+        self.log.segments = [s.name for s in self.flight.segments]
+        self.progress(f"planned {', '.join(self.log.segments)}: "
+                      f"{self.flight.duration:.2f} s")  # fmt: skip
+
+    def _plan_mission(self):
+        c = self.config
+        flown = with_margins(
+            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg)
+        )
+        try:
+            return plan(flown)
+        except InfeasibleMission as exc:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+
+    def _estimate_ready(self, t: float) -> bool:
+        est = self.observer.estimate(t) if self.observer.initialized else None
+        return est is not None and est.converged and not est.stale
+
+    def _ground_position(self, position: np.ndarray) -> np.ndarray | None:
+        """Where the take-off starts, or None when already hovering at the start."""
+        start, tol = self.mission.start_position, self.config.start_tolerance_m
+        if self.state.landed is not False:  # on the ground (or unknown: assume so)
+            if np.linalg.norm(position[:2] - start[:2]) <= tol:
+                return position.copy()
+        elif np.linalg.norm(position - start) <= tol / 2:
+            return None
+        raise FlightEnded(
+            Outcome.PREFLIGHT_FAILED,
+            f"vehicle at {np.round(position, 3).tolist()} is neither on the ground "
+            f"below the start {start.tolist()} nor hovering at it "
+            f"(tolerance {tol} m)",
+        )
+
+    def _enter_offboard_and_arm(self) -> None:
+        idle = lambda t: self.guidance.idle(self._yaw())  # noqa: E731
+        self._tick_until(lambda t: False, self.config.prestream_s, None, "", idle)
+        self._command_until(
+            CMD_DO_SET_MODE, (1.0, float(PX4_OFFBOARD)),
+            lambda: self.state.mode == "OFFBOARD", Outcome.OFFBOARD_REJECTED, idle,
+        )  # fmt: skip
+        self._command_until(
+            CMD_ARM_DISARM, (1.0,), lambda: self.state.armed, Outcome.ARM_REJECTED, idle
+        )
+        self.log.armed_t = self._now()
+        self.progress("armed in OFFBOARD")
+
+    def _fly(self) -> None:
+        assert self.flight is not None
+        self._in_flight = True
+        self._flight_t0 = self._now()
+        limit = self.flight.duration + 30.0  # a Ctrl-C landing may add time
+        self._tick_until(self._touched_down, limit, Outcome.TRACKING_DIVERGED,
+                         "did not touch down", self._flight_setpoint)  # fmt: skip
+        self._in_flight = False
+
+    def _touched_down(self, t: float) -> bool:
+        assert self.flight is not None
+        done = t - self._flight_t0 >= self.flight.segments[-1].start_t
+        return done and bool(self.state.landed)
+
+    def _disarm(self) -> None:
+        idle = lambda t: self.guidance.idle(self._yaw())  # noqa: E731
+        self._command_until(CMD_ARM_DISARM, (0.0,), lambda: not self.state.armed,
+                            Outcome.DISARM_FAILED, idle)  # fmt: skip
+        self.log.disarmed_t = self._now()
+        if self.stop.is_set():
+            raise FlightEnded(Outcome.INTERRUPTED, "landed and disarmed after Ctrl-C")
+
+    def _abandon(self) -> None:
+        """After a fault: no more setpoints; one NAV_LAND so the vehicle lands."""
+        if self.state.armed and self.state.system_id is not None:
+            self._send_command(CMD_NAV_LAND, ())
+
+    # ---- ticking ------------------------------------------------------------
+
+    def _tick_until(
+        self,
+        done: Callable[[float], bool],
+        timeout_s: float,
+        outcome: Outcome | None,
+        reason: str,
+        setpoint: Callable[[float], Setpoint] | None = None,
+    ) -> None:
+        """Run setpoint ticks until ``done(t)``; after ``timeout_s`` end the flight.
+
+        With ``outcome`` None the timeout is simply the end of the phase.
+        """
+        clock = self.state.clock
+        period = 1.0 / self.config.rate_hz
+        start = clock.now()
+        t = math.ceil(start / period) * period
+        while True:
+            self._receive(min(clock.wall_until(t), 0.02))
+            now = clock.now()
+            if now < t:
+                continue
+            scheduled, t = t, t + period * max(1, math.floor((now - t) / period) + 1)
+            wall0 = time.perf_counter()
+            self._ingest_fixes()
+            t_now = self._now(now)
+            self._check_faults(t_now)
+            if done(t_now):
+                return
+            if t_now - start > timeout_s:
+                if outcome is None:
+                    return
+                raise FlightEnded(outcome, f"{reason} within {timeout_s:g} s")
+            if setpoint is not None:
+                self._send_setpoint(t_now, setpoint(t_now))
+                cost = time.perf_counter() - wall0
+                self.log.loop.add(scheduled, t_now, cost, period)
+            self._heartbeat(t_now)
+
+    def _flight_setpoint(self, t: float) -> Setpoint:
+        assert self.flight is not None
+        if self.stop.is_set() and not self._landing:
+            self._land_now(t)
+        ft = t - self._flight_t0
+        ref = self.flight.reference(ft, self.config.ff_lead_s)
+        est = self.observer.estimate(t)
+        sp = self.guidance.step(t, ref, est, self._yaw())
+        if ref.segment == "touchdown" and self.state.landed:
+            sp = self.guidance.idle(self._yaw())
+        self._account(ft, ref, est, sp)
+        return sp
+
+    def _land_now(self, t: float) -> None:
+        est = self.observer.estimate(t)
+        ft = t - self._flight_t0
+        self.progress("interrupted: landing")
+        self.flight = landing_from(self.mission, est.position_world,
+                                   est.velocity_world, 0.0, ft)  # fmt: skip
+        self._landing = True
+
+    def _account(self, ft: float, ref, est, sp: Setpoint) -> None:
+        error = float(np.linalg.norm(ref.position - est.position_world))
+        if ft >= self._next_progress:
+            self._next_progress = ft + PROGRESS_S
+            e = np.round(ref.position - est.position_world, 3).tolist()
+            self.progress(f"t={ft:6.2f} s {ref.segment:9s} error {error:.3f} m {e}")
+        self.log.flight_error.add(error)
+        if ref.segment == "mission":
+            self.log.mission_error.add(error)
+            self.log.fuel_used += (
+                float(np.linalg.norm(sp.u_world)) / self.config.rate_hz
+            )
+        if ref.segment == "hold":
+            self.log.final_error_m = float(
+                np.linalg.norm(est.position_world - self.mission.final_position)
+            )
+        if self._in_flight and error > self.config.tracking_limit_m:
+            why = f"position error {error:.3f} m at t = {ft:.2f} s"
+            raise FlightEnded(Outcome.TRACKING_DIVERGED, why)
+
+    def _check_faults(self, t: float) -> None:
+        if self.stop.is_set() and self.log.armed_t is None:
+            raise FlightEnded(Outcome.INTERRUPTED, "interrupted before take-off")
+        silent = t - (self.state.last_telemetry_t or 0.0)
+        if silent > self.config.telemetry_timeout_s:
+            raise FlightEnded(
+                Outcome.TELEMETRY_LOST, f"no telemetry for {silent:.2f} s"
+            )
+        if not self._in_flight:
+            return
+        age = self.observer.estimate(t).age_s
+        if age > self.config.stale_limit_s:
+            raise FlightEnded(Outcome.ESTIMATOR_STALE, f"no mocap fix for {age:.3f} s")
+        if self.state.mode != "OFFBOARD":
+            raise FlightEnded(Outcome.OFFBOARD_LOST, f"vehicle in {self.state.mode}")
+
+    # ---- I/O -----------------------------------------------------------------
+
+    def _receive(self, timeout_s: float) -> None:
+        wall = time.monotonic()
+        for rx in self.link.recv(max(0.0, timeout_s)):
+            self.state.accept(rx, wall)
+
+    def _ingest_fixes(self) -> None:
+        for fix in self.state.take_fixes():
+            if not self.observer.initialized:
+                self.observer.initialize(fix.t, fix.position_world)
+                continue
+            if fix.t > (self.observer.t or 0.0):
+                self.observer.predict(fix.t, self._accel())
+            self.observer.update(fix.t, fix.position_world)
+
+    def _accel(self) -> np.ndarray:
+        """The observer's input: u + g in flight, zero while resting on the ground."""
+        if not self._in_flight and self.state.landed is not False:
+            return np.zeros(3)
+        return vehicle_accel_world(self._last_u, self.mission.gravity)
+
+    def _now(self, clock_now: float | None = None) -> float:
+        """Vehicle time now: the clock, never behind the newest fused fix."""
+        now = self.state.clock.now() if clock_now is None else clock_now
+        return max(now, self.observer.t or now)
+
+    def _yaw(self) -> float:
+        return self.state.yaw_world or 0.0
+
+    def _send_setpoint(self, t: float, sp: Setpoint) -> None:
+        self._last_u = sp.u_world
+        self.link.send(SetAttitudeTarget(
+            time_boot_ms=int(t * 1000), target_system=self.state.system_id,
+            target_component=1, type_mask=sp.type_mask,
+            q_ned_frd=tuple(float(c) for c in sp.q_ned_frd), thrust=float(sp.thrust),
+            rates_frd=(0.0, 0.0, float(sp.body_yaw_rate_frd)),
+        ))  # fmt: skip
+
+    def _send_command(self, command: int, params: tuple[float, ...]) -> None:
+        values = {f"param{i + 1}": v for i, v in enumerate(params)}
+        target = self.state.system_id
+        msg = CommandLong(target_system=target, target_component=1, command=command,
+                          **values)  # fmt: skip
+        self.link.send(msg)
+
+    def _command_until(self, command, params, done, outcome, setpoint) -> None:
+        """Send ``command`` every RETRY_S, streaming, until ``done()``."""
+        next_send = [0.0]
+
+        def step(t: float) -> Setpoint:
+            if t >= next_send[0]:
+                self._send_command(command, params)
+                next_send[0] = t + RETRY_S
+            return setpoint(t)
+
+        self._tick_until(lambda t: done(), self.config.mode_timeout_s, outcome,
+                         f"command {command} not accepted", step)  # fmt: skip
+
+    def _heartbeat(self, t: float) -> None:
+        if t >= self._next_heartbeat:
+            self._next_heartbeat = t + 1.0
+            self._send_heartbeat()
+
+    def _send_heartbeat(self) -> None:
+        """An onboard computer's heartbeat (MAV_TYPE_ONBOARD_CONTROLLER)."""
+        self.link.send(Heartbeat(type=18, autopilot=8, base_mode=0, custom_mode=0,
+                                 system_status=4))  # fmt: skip

@@ -1,0 +1,75 @@
+"""Fly a mission with the real runner against a real SITL process on loopback."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+from offboard.runner import FlyConfig, Runner
+
+SPEED = 4.0
+"""Vehicle time runs this many times faster than wall time in these tests."""
+
+
+@dataclass
+class Flight:
+    """A runner wired to a SITL, ready to ``run``."""
+
+    runner: Runner
+    sitl: subprocess.Popen
+    log: list[str]
+
+    def run_in_thread(self) -> tuple[threading.Thread, dict]:
+        """Start the flight in a thread; the dict gets the summary at the end."""
+        out: dict = {}
+        thread = threading.Thread(target=lambda: out.update(self.runner.run()))
+        thread.start()
+        return thread, out
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def sitl_and_runner(
+    mission: str, *sitl_args: str, sitl_listens: bool = False, **config
+) -> Iterator[Flight]:
+    """A cf1-2014 SITL on the mission's start and a runner for ``mission``.
+
+    By default the runner listens and the SITL sends to it (PX4 style); with
+    ``sitl_listens`` the SITL listens on the port and the runner sends.
+    """
+    log: list[str] = []
+    if sitl_listens:
+        port = _free_port()
+        sitl_link = f"udpin:127.0.0.1:{port}"
+        connect = f"udpout:127.0.0.1:{port}"
+    else:
+        connect = "udpin:127.0.0.1:0"
+    runner = Runner(FlyConfig(mission=mission, connect=connect, **config),
+                    progress=log.append)  # fmt: skip
+    if not sitl_listens:
+        sitl_link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
+    start = runner.mission.start_position
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link", sitl_link,
+           "--speed", str(SPEED), "--start", str(start[0]), str(start[1]), "0",
+           "--seed", "1", *sitl_args]  # fmt: skip
+    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    try:
+        yield Flight(runner, sitl, log)
+    finally:
+        runner.link.close()
+        sitl.terminate()
+        try:
+            sitl.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            sitl.kill()
+            sitl.wait(timeout=5)
