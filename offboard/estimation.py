@@ -50,15 +50,13 @@ from filterpy.kalman import KalmanFilter
 from filterpy.kalman import predict as kf_predict
 
 from offboard.mission import GRAVITY_WORLD
+from offboard.planning.formulation import zoh_matrices
 
 _I3 = np.eye(3)
 _EYE6 = np.eye(6)
 _Z3 = np.zeros((3, 3))
-# Constant parts of F, B and Q, scaled by powers of dt in `zoh_matrices`
-# and `white_accel_q` (cheaper than building the blocks every step).
-_F_DT = np.block([[_Z3, _I3], [_Z3, _Z3]])
-_B_DT2 = np.vstack((_I3, _Z3))
-_B_DT = np.vstack((_Z3, _I3))
+# Constant parts of Q, scaled by powers of dt in `white_accel_q` (cheaper
+# than building the blocks every step).
 _Q_PP = np.block([[_I3, _Z3], [_Z3, _Z3]])
 _Q_PV = np.block([[_Z3, _I3], [_I3, _Z3]])
 _Q_VV = np.block([[_Z3, _Z3], [_Z3, _I3]])
@@ -221,19 +219,6 @@ def vehicle_accel_world(
         The acceleration (3,), world frame, m/s^2 (hover: zero).
     """
     return np.asarray(u_world, dtype=float) + gravity_world
-
-
-def zoh_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold transition of the 3-D double integrator.
-
-    Args:
-        dt: step, s (>= 0).
-
-    Returns:
-        ``(F, B)``: ``F = [I dt I; 0 I]`` (6, 6) and ``B = [dt^2/2 I; dt I]``
-        (6, 3) for the state ``[p, v]`` and the acceleration input.
-    """
-    return _EYE6 + dt * _F_DT, (0.5 * dt * dt) * _B_DT2 + dt * _B_DT
 
 
 def white_accel_q(dt: float, spectral_density: float) -> np.ndarray:

@@ -22,28 +22,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from offboard.errors import InputError
+
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame (z up), m/s^2."""
 
 
-class MissionError(ValueError):
-    """A mission value is missing, mistyped or inconsistent.
-
-    The message names the file (when known), the key, the value and what
-    was expected, e.g. ``t.toml: [vehicle].mass = -1.0: expected > 0 kg``.
-    """
-
-    def __init__(self, key: str, value: object, expected: str, source: str = ""):
-        self.key = key
-        self.value = value
-        self.expected = expected
-        self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key} = {value!r}: expected {expected}")
-
-    def with_source(self, source: str) -> MissionError:
-        """Return the same error attributed to the file ``source``."""
-        return MissionError(self.key, self.value, self.expected, source)
+class MissionError(InputError):
+    """A mission value is missing, mistyped or inconsistent (file, key, value)."""
 
 
 class TimeMode(enum.Enum):

@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial import Polynomial
 
+from offboard.errors import InputError
 from protocol.thrust import LEGACY_THRUST_FULL, LEGACY_THRUST_WIRE_MAX
 
 _KEYS: dict[str, set[str]] = {
@@ -69,27 +70,8 @@ _HEADER = ("command", "total_force_n")
 """The optional CSV header row."""
 
 
-class ThrustMapError(ValueError):
-    """A thrust map (or thrust table) value is missing, mistyped or out of range.
-
-    Attributes:
-        key: the key, e.g. ``[force_n].min`` (or ``command`` for a CSV column).
-        value: the offending value (``None`` when missing).
-        expected: what was expected instead.
-        source: the file (``file:line`` for a CSV row), when known.
-    """
-
-    def __init__(self, key: str, value: object, expected: str, source: str = ""):
-        self.key = key
-        self.value = value
-        self.expected = expected
-        self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key} = {value!r}: expected {expected}")
-
-    def with_source(self, source: str) -> ThrustMapError:
-        """Return the same error attributed to ``source``."""
-        return ThrustMapError(self.key, self.value, self.expected, source)
+class ThrustMapError(InputError):
+    """A thrust map or thrust table value is missing, mistyped or out of range."""
 
 
 @dataclass(frozen=True)
