@@ -53,7 +53,6 @@ from offboard.mission import GRAVITY_WORLD
 from offboard.planning.formulation import zoh_matrices
 
 _I3 = np.eye(3)
-_EYE6 = np.eye(6)
 _Z3 = np.zeros((3, 3))
 # Constant parts of Q, scaled by powers of dt in `white_accel_q` (cheaper
 # than building the blocks every step).

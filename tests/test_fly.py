@@ -61,6 +61,21 @@ def test_offboard_loss_ends_the_flight():
     assert "AUTO.LOITER" in out["reason"]
 
 
+def test_ctrl_c_in_flight_lands_before_exiting():
+    """Stop requested mid-mission: a landing is planned and flown, then disarm."""
+    with sitl_and_runner("table_4_2") as flight:
+        thread, out = flight.run_in_thread()
+        while not any(" s mission " in line for line in flight.log):
+            time.sleep(0.01)
+            assert thread.is_alive()
+        flight.runner.stop.set()
+        thread.join(timeout=30)
+    assert out["outcome"] == "interrupted"
+    assert "landed and disarmed" in out["reason"]
+    assert any("interrupted: landing" in line for line in flight.log)
+    assert math.isfinite(out["flight_time_s"])
+
+
 def test_no_vehicle_is_a_named_outcome():
     """Nobody answers: NO_VEHICLE after the connect deadline."""
     from offboard.runner import FlyConfig, Runner

@@ -1,0 +1,106 @@
+"""Benchmark: quality of flight on the thesis missions in the SITL.
+
+Each mission is flown by the real runner against a real SITL process over
+UDP on 127.0.0.1 (the 2014 Crazyflie profile, accelerated ``--speed``),
+with 1 mm motion-capture noise, 10 ms motion-capture latency and a 5 %
+thrust-map mismatch (the runner believes the motors give 5 % more force
+than they do). Printed per mission: outcome, tracking RMS and max error
+against the plan over the mission segment, final error after the hold,
+and the guidance tick cost (estimate + track + attitude + encode, wall
+time, median and 99th percentile), measured in the same process by
+replaying the flown states through the guidance pieces.
+
+    python tools/bench_tracking.py [--speed 4] [--missions table_4_2 table_4_3]
+
+Targets: RMS <= 2 cm, max <= 5 cm, tick <= 1 ms median.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from offboard.estimation import ObserverParams, VelocityObserver
+from offboard.guidance import Guidance
+from offboard.mission_file import load_mission
+from offboard.planning import plan
+from offboard.runner import FlyConfig, Runner
+from offboard.thrust_map import load_thrust_map
+from protocol.codec import Codec
+from protocol.messages import SetAttitudeTarget
+
+
+def fly(mission: str, speed: float) -> dict[str, object]:
+    """One flight with the benchmark's impairments; the runner's summary."""
+    runner = Runner(FlyConfig(mission=mission, connect="udpin:127.0.0.1:0",
+                              thrust_scale=1.05))  # fmt: skip
+    port = runner.link.local_address[1]
+    start = runner.mission.start_position
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
+           "--link", f"udpout:127.0.0.1:{port}", "--speed", str(speed),
+           "--start", str(start[0]), str(start[1]), "0",
+           "--mocap-noise", "0.001", "--mocap-latency", "0.01",
+           "--seed", "1"]  # fmt: skip
+    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    try:
+        return runner.run()
+    finally:
+        sitl.terminate()
+        sitl.wait(timeout=10)
+
+
+def tick_cost(mission_name: str, ticks: int = 2000) -> tuple[float, float]:
+    """Median and p99 wall cost (ms) of estimate + track + attitude + encode."""
+    mission = load_mission(mission_name)
+    p = plan(mission)
+    guidance = Guidance(mission.vehicle, load_thrust_map("cf1-2014"))
+    observer = VelocityObserver(ObserverParams())
+    codec = Codec(245, 191)
+    rng = np.random.default_rng(1)
+    from offboard.flight_plan import Reference
+
+    observer.initialize(0.0, p.position[0])
+    costs = []
+    for k in range(1, ticks):
+        t = k * 0.01
+        pos, vel, u = p.sample(t % p.tf)
+        t0 = time.perf_counter()
+        observer.update(t, pos + rng.normal(0, 0.001, 3))
+        est = observer.estimate(t)
+        sp = guidance.step(t, Reference(pos, vel, u, "mission"), est, 0.0)
+        observer.predict(t, sp.u_world + mission.gravity)
+        codec.encode(SetAttitudeTarget(
+            time_boot_ms=int(t * 1000), target_system=1, target_component=1,
+            type_mask=sp.type_mask, q_ned_frd=tuple(map(float, sp.q_ned_frd)),
+            thrust=float(sp.thrust),
+        ))  # fmt: skip
+        costs.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(costs), 1e3 * float(np.percentile(costs, 99))
+
+
+def main() -> None:
+    """Fly each mission, print the figures against the targets."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--speed", type=float, default=4.0)
+    parser.add_argument("--missions", nargs="+", default=["table_4_2", "table_4_3"])
+    args = parser.parse_args()
+    print("impairments: mocap noise 1 mm, latency 10 ms, thrust map +5 %; "
+          f"SITL cf1-2014 at {args.speed:g}x")  # fmt: skip
+    print(f"{'mission':10s} {'outcome':10s} {'rms cm':>7s} {'max cm':>7s} "
+          f"{'final cm':>8s} {'tick ms':>8s} {'p99 ms':>7s}")  # fmt: skip
+    for name in args.missions:
+        s = fly(name, args.speed)
+        med, p99 = tick_cost(name)
+        print(f"{name:10s} {s['outcome']:10s} {100 * s['tracking_rms_m']:7.2f} "
+              f"{100 * s['tracking_max_m']:7.2f} {100 * s['final_error_m']:8.2f} "
+              f"{med:8.3f} {p99:7.3f}")  # fmt: skip
+    print("targets: rms <= 2 cm, max <= 5 cm, tick <= 1 ms median")
+
+
+if __name__ == "__main__":
+    main()
