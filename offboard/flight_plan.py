@@ -88,20 +88,24 @@ class FlightPlan:
                 return s
         return self.segments[-1]
 
-    def reference(self, t: float, ff_lead_s: float = 0.0) -> Reference:
+    def reference(
+        self, t: float, ff_lead_s: float = 0.0, ff_lead_z_s: float = 0.0
+    ) -> Reference:
         """Reference state at flight time ``t``, feed-forward ``ff_lead_s`` later.
 
-        The lead lets the feed-forward anticipate the onboard attitude loop's
-        lag (the vehicle tilts ~0.1-0.2 s after it is asked to); the position
-        and velocity references are not shifted.
+        The lead lets the horizontal feed-forward anticipate the onboard
+        attitude loop's lag (the vehicle tilts ~0.1-0.2 s after it is asked
+        to). The vertical part acts through the collective thrust, which the
+        motors follow faster, so it has its own lead ``ff_lead_z_s``. The
+        position and velocity references are not shifted.
         """
         ref = self._reference(t)
-        if ff_lead_s <= 0.0:
-            return ref
-        ahead = self._reference(t + ff_lead_s)
-        same = ahead.segment == ref.segment
-        return Reference(ref.position, ref.velocity, ahead.u if same else ref.u,
-                         ref.segment)  # fmt: skip
+        u = ref.u.copy()
+        for axes, lead in ((slice(0, 2), ff_lead_s), (slice(2, 3), ff_lead_z_s)):
+            ahead = self._reference(t + lead) if lead > 0 else ref
+            if ahead.segment == ref.segment:
+                u[axes] = ahead.u[axes]
+        return Reference(ref.position, ref.velocity, u, ref.segment)
 
     def _reference(self, t: float) -> Reference:
         s = self.segment_at(t)

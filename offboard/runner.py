@@ -72,6 +72,7 @@ class FlyConfig:
     hold_s: float = 2.0
     thrust_scale: float = 1.0
     ff_lead_s: float = 0.1
+    ff_lead_z_s: float = 0.05
     thrust_margin: float = 0.1
     tilt_margin_deg: float = 5.0
     connect_timeout_s: float = 10.0
@@ -299,7 +300,7 @@ class Runner:
         if self.stop.is_set() and not self._landing:
             self._land_now(t)
         ft = t - self._flight_t0
-        ref = self.flight.reference(ft, self.config.ff_lead_s)
+        ref = self.flight.reference(ft, self.config.ff_lead_s, self.config.ff_lead_z_s)
         est = self.observer.estimate(t)
         sp = self.guidance.step(t, ref, est, self._yaw())
         if ref.segment == "touchdown" and self.state.landed:
