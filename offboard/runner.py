@@ -291,6 +291,9 @@ class Runner:
                 raise FlightEnded(outcome, f"{reason} within {timeout_s:g} s")
             if setpoint is not None:
                 self._send_setpoint(t_now, setpoint(t_now))
+            if self.observer.initialized:  # the input from now on: this command
+                self.observer.predict(t_now, self._accel())
+            if setpoint is not None:
                 cost = time.perf_counter() - wall0
                 self.log.loop.add(scheduled, t_now, cost, period)
             self._heartbeat(t_now)
@@ -342,7 +345,7 @@ class Runner:
         silent = t - (self.state.last_telemetry_t or 0.0)
         if silent > self.config.telemetry_timeout_s:
             raise FlightEnded(
-                Outcome.TELEMETRY_LOST, f"no telemetry for {silent:.2f} s"
+                Outcome.TELEMETRY_LOST, f"no telemetry for {silent:.3f} s"
             )
         if not self._in_flight:
             return
@@ -364,8 +367,6 @@ class Runner:
             if not self.observer.initialized:
                 self.observer.initialize(fix.t, fix.position_world)
                 continue
-            if fix.t > (self.observer.t or 0.0):
-                self.observer.predict(fix.t, self._accel())
             self.observer.update(fix.t, fix.position_world)
 
     def _accel(self) -> np.ndarray:
