@@ -54,6 +54,7 @@ class VehicleState:
         self.system_status = 0
         self.landed: bool | None = None
         self.yaw_world: float | None = None
+        self.q_ned_frd: np.ndarray | None = None
         self.position_world: np.ndarray | None = None
         self.velocity_world: np.ndarray | None = None
         self.last_heartbeat_wall: float | None = None
@@ -96,6 +97,7 @@ class VehicleState:
 
     def _attitude_q(self, rx: Received, wall: float) -> None:
         msg: AttitudeQuaternion = rx.message  # type: ignore[assignment]
+        self.q_ned_frd = np.array(msg.q_ned_frd, dtype=float)
         self._stamp(msg.time_boot_ms * 1e-3)
 
     def _local_position(self, rx: Received, wall: float) -> None:

@@ -10,6 +10,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+from processes import stop
+
 from offboard.runner import FlyConfig, Runner
 
 SPEED = 4.0
@@ -67,9 +69,4 @@ def sitl_and_runner(
         yield Flight(runner, sitl, log)
     finally:
         runner.link.close()
-        sitl.terminate()
-        try:
-            sitl.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            sitl.kill()
-            sitl.wait(timeout=5)
+        stop(sitl)

@@ -18,6 +18,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import IO
 
+from processes import stop
+
 from protocol.codec import Codec, Received
 from protocol.link import UdpLink
 from protocol.messages import CommandAck, CommandLong, Message
@@ -116,11 +118,6 @@ def running_sitl(*args: str, speed: float = 1.0) -> Iterator[Client]:
         client.wait_for(object, timeout=10.0)  # the vehicle has spoken
         yield client
     finally:
-        process.terminate()
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(timeout=5)
+        stop(process)
         link.close()
         log.close()

@@ -30,6 +30,7 @@ from contextlib import contextmanager
 from typing import IO, TypeVar
 
 import pytest
+from processes import stop
 
 with warnings.catch_warnings():
     # 3.17.4 warns on import that the gRPC API has moved to ``mavsdk-grpc``.
@@ -69,12 +70,7 @@ def sitl_process(port: int) -> Iterator[IO[str]]:
         try:
             yield log
         finally:
-            process.terminate()
-            try:
-                process.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait(timeout=5)
+            stop(process)
 
 
 def stop_mavsdk_server(drone: System) -> None:
