@@ -19,6 +19,7 @@ import dataclasses
 import json
 import math
 import signal
+import subprocess
 import sys
 import threading
 from collections.abc import Sequence
@@ -59,6 +60,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--tf", help='override [time].tf: seconds, "min" or "min_fuel"')
     p.add_argument("--json", action="store_true", help="print one JSON object")
     _fly_parser(sub)
+    d = sub.add_parser("demo", help="fly a shipped mission on the embedded SITL")
+    d.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
+    d.add_argument("--mission", default="table_4_2", help="shipped mission name")
+    d.add_argument("--speed", type=float, default=4.0, help="SITL speed-up factor")
+    r = sub.add_parser("report", help="render the thesis figures of a recording")
+    r.add_argument("recording", type=Path)
+    r.add_argument("--out", type=Path, help="folder (default: next to the file)")
+    v = sub.add_parser("view", help="open a recording in the Rerun viewer")
+    v.add_argument("recording", type=Path)
     return parser
 
 
@@ -82,6 +92,8 @@ def _fly_parser(sub) -> None:
     f.add_argument("--signing-key", type=Path, help="MAVLink 2 signing key file")
     f.add_argument("--yaw", choices=[m.name.lower() for m in YawMode], default="hold")
     f.add_argument("--json", action="store_true", help="print the summary as JSON")
+    f.add_argument("--record", type=Path, help="write a Rerun recording (.rrd)")
+    f.add_argument("--viewer", help="also stream live to a Rerun viewer at this URL")
 
 
 def run_fly(args: argparse.Namespace) -> int:
@@ -90,6 +102,7 @@ def run_fly(args: argparse.Namespace) -> int:
         mission=args.mission, connect=args.connect, profile=args.profile,
         rate_hz=args.rate, sysid=args.sysid, tlog=args.tlog,
         signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
+        record=args.record, viewer=args.viewer,
     )  # fmt: skip
     stop = threading.Event()
     try:
@@ -195,6 +208,34 @@ def run_plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def run_demo_command(args: argparse.Namespace) -> int:
+    """``offboard demo``: fly, write the files, print their paths."""
+    from offboard.demo import run_demo
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        outcome, files = run_demo(args.out, args.mission, args.speed, print, stop)
+    except (MissionError, ValueError) as exc:
+        print(f"offboard: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"outcome: {outcome.value}")
+    for path in files:
+        print(f"wrote {path}")
+    return outcome.exit_code
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """``offboard report``: the thesis figures from a saved recording."""
+    from offboard.report import render_report
+
+    out = args.out or args.recording.with_suffix("")
+    for path in render_report(args.recording, out):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``offboard`` console script."""
     args = _parser().parse_args(argv)
@@ -202,6 +243,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_plan(args)
     if args.command == "fly":
         return run_fly(args)
+    if args.command == "demo":
+        return run_demo_command(args)
+    if args.command == "report":
+        return run_report(args)
+    if args.command == "view":
+        from offboard.recording import viewer_command
+
+        return subprocess.call(viewer_command(args.recording))
     return EXIT_BAD_INPUT  # pragma: no cover - argparse enforces the choices
 
 

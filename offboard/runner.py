@@ -38,9 +38,10 @@ from offboard.flight_log import FlightLog
 from offboard.flight_plan import FlightPlan, build_flight, landing_from, with_margins
 from offboard.guidance import Guidance, Setpoint
 from offboard.mission import Mission
-from offboard.mission_file import load_mission
+from offboard.mission_file import load_mission, resolve_mission
 from offboard.outcome import Outcome
 from offboard.planning import InfeasibleMission, plan
+from offboard.recording import FlightRecorder
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
 from protocol.codec import Codec
@@ -75,6 +76,8 @@ class FlyConfig:
     ff_lead_z_s: float = 0.05
     thrust_margin: float = 0.1
     tilt_margin_deg: float = 5.0
+    record: Path | None = None
+    viewer: str | None = None
     connect_timeout_s: float = 10.0
     preflight_timeout_s: float = 5.0
     mode_timeout_s: float = 3.0
@@ -119,6 +122,9 @@ class Runner:
         self.log = FlightLog(self.mission.name, config.profile)
         self.guidance = Guidance(self.mission.vehicle, self.thrust_map,
                                  yaw_mode=config.yaw_mode)  # fmt: skip
+        self.recorder: FlightRecorder | None = None
+        if config.record is not None or config.viewer is not None:
+            self.recorder = FlightRecorder(config.record, viewer_url=config.viewer)
         self.flight: FlightPlan | None = None
         self._flight_t0 = 0.0
         self._next_heartbeat = 0.0
@@ -146,8 +152,12 @@ class Runner:
             self.link.close()
             if self._tlog is not None:
                 self._tlog.close()
+        summary = self.log.summary(outcome)
+        if self.recorder is not None:
+            self.recorder.log_outcome(summary)
+            self.recorder.close()
         self.progress(f"outcome: {outcome.value} {self.log.reason}")
-        return self.log.summary(outcome)
+        return summary
 
     def _connect(self) -> None:
         end = time.monotonic() + self.config.connect_timeout_s
@@ -183,6 +193,12 @@ class Runner:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
         self.log.fuel_planned = mission_plan.fuel
         self.log.segments = [s.name for s in self.flight.segments]
+        if self.recorder is not None:
+            self.recorder.log_mission(self.mission, self._mission_text(), {
+                "profile": self.config.profile,
+                "planner": mission_plan.summary(),
+                "flight_segments": self.log.segments,
+            })  # fmt: skip
         self.progress(f"planned {', '.join(self.log.segments)}: "
                       f"{self.flight.duration:.2f} s")  # fmt: skip
 
@@ -232,6 +248,8 @@ class Runner:
         assert self.flight is not None
         self._in_flight = True
         self._flight_t0 = self._now()
+        if self.recorder is not None:
+            self.recorder.log_flight_plan(self.flight, self._flight_t0)
         limit = self.flight.duration + 30.0  # a Ctrl-C landing may add time
         self._tick_until(self._touched_down, limit, Outcome.TRACKING_DIVERGED,
                          "did not touch down", self._flight_setpoint)  # fmt: skip
@@ -311,6 +329,25 @@ class Runner:
         self._account(ft, ref, est, sp)
         return sp
 
+    def _record(self, t: float, ref, est, sp: Setpoint, error: float) -> None:
+        if self.recorder is None:
+            return
+        v = self.state
+        self.recorder.log_tick(
+            t, ref_position=ref.position, ref_velocity=ref.velocity,
+            est_position=est.position_world, est_velocity=est.velocity_world,
+            setpoint_u_world=sp.u_world, thrust_normalized=sp.thrust,
+            q_ned_frd_cmd=sp.q_ned_frd, vehicle_position=v.position_world,
+            vehicle_velocity=v.velocity_world, q_ned_frd_vehicle=v.q_ned_frd,
+            error_m=error,
+        )  # fmt: skip
+
+    def _mission_text(self) -> str:
+        try:
+            return resolve_mission(self.config.mission).read_text()
+        except (OSError, ValueError):
+            return ""
+
     def _land_now(self, t: float) -> None:
         est = self.observer.estimate(t)
         ft = t - self._flight_t0
@@ -318,9 +355,12 @@ class Runner:
         self.flight = landing_from(self.mission, est.position_world,
                                    est.velocity_world, 0.0, ft)  # fmt: skip
         self._landing = True
+        if self.recorder is not None:
+            self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
     def _account(self, ft: float, ref, est, sp: Setpoint) -> None:
         error = float(np.linalg.norm(ref.position - est.position_world))
+        self._record(self._flight_t0 + ft, ref, est, sp, error)
         if ft >= self._next_progress:
             self._next_progress = ft + PROGRESS_S
             e = np.round(ref.position - est.position_world, 3).tolist()

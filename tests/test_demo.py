@@ -1,0 +1,90 @@
+"""The one-command demo, and recordings of real flights that are cut short."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from processes import stop
+
+import offboard
+from offboard.demo import run_demo
+from offboard.flight_plan import with_margins
+from offboard.recording import read_recording, verify_recording
+
+pytestmark = pytest.mark.timeout(180)
+
+
+def test_demo_end_to_end(tmp_path):
+    """Files exist, the recording verifies, plan and flight read back right."""
+    outcome, files = run_demo(tmp_path, "table_4_2", speed=4.0, progress=lambda _: None)
+    assert outcome.value == "completed"
+    for name in ("flight.rrd", "flight.tlog", "summary.txt", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    figures = sorted((tmp_path / "figures").glob("*.png"))
+    assert len(figures) >= 4 and all(f in files for f in figures)
+    ok, text = verify_recording(tmp_path / "flight.rrd")
+    assert ok, text
+    rec = read_recording(tmp_path / "flight.rrd")
+    mission = offboard.load_mission("table_4_2")
+    flown_plan = offboard.plan(with_margins(mission, 0.1, np.radians(5.0)))
+    mission_seg = next(s for s in rec.segments if s.name == "mission")
+    in_mission = (rec.planned_t >= mission_seg.start_s - 1e-9) & (
+        rec.planned_t <= mission_seg.end_s + 1e-9
+    )
+    np.testing.assert_allclose(rec.planned_position[in_mission], flown_plan.position,
+                               atol=1e-6)  # fmt: skip
+    hold = next(s for s in rec.segments if s.name == "hold")
+    at_end = np.flatnonzero(rec.flown_t <= hold.end_s)[-1]
+    assert np.linalg.norm(rec.flown_position[at_end] - mission.final_position) < 0.05
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcome"] == "completed"
+    assert rec.outcome is not None and rec.outcome["outcome"] == "completed"
+
+
+def _fly_process(tmp_path, port: int) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "offboard", "fly", "table_4_2",
+           "--connect", f"udpin:127.0.0.1:{port}", "--record",
+           str(tmp_path / "f.rrd"), "--json"]  # fmt: skip
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+
+
+def _sitl(port: int) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
+           f"udpout:127.0.0.1:{port}", "--speed", "4",
+           "--start", "-1", "-1", "0"]  # fmt: skip
+    return subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
+    """SIGTERM lands first and closes the file; SIGKILL leaves it readable."""
+    port = _free_port()
+    fly = _fly_process(tmp_path, port)
+    sitl = _sitl(port)
+    try:
+        time.sleep(4.0)  # about 16 s of vehicle time: well into the mission
+        os.kill(fly.pid, sig)
+        fly.wait(timeout=60)
+    finally:
+        stop(fly)
+        stop(sitl)
+    rec = read_recording(tmp_path / "f.rrd")
+    assert len(rec.flown_t) > 100 and len(rec.planned_t) > 100
+    if sig == signal.SIGTERM:
+        assert fly.returncode == 130  # interrupted, after landing
+        assert verify_recording(tmp_path / "f.rrd")[0]
+        assert rec.outcome is not None and rec.outcome["outcome"] == "interrupted"
