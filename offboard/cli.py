@@ -63,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="fly a shipped mission on the embedded SITL")
     d.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
     d.add_argument("--mission", default="table_4_2", help="shipped mission name")
-    d.add_argument("--speed", type=float, default=4.0, help="SITL speed-up factor")
+    d.add_argument("--speed", type=float, default=2.0, help="SITL speed-up factor")
     r = sub.add_parser("report", help="render the thesis figures of a recording")
     r.add_argument("recording", type=Path)
     r.add_argument("--out", type=Path, help="folder (default: next to the file)")

@@ -59,7 +59,7 @@ def _write_summary(out: Path, summary: dict[str, object]) -> list[Path]:
 def run_demo(
     out: Path,
     mission: str = "table_4_2",
-    speed: float = 4.0,
+    speed: float = 2.0,
     progress: Callable[[str], None] = print,
     stop: threading.Event | None = None,
 ) -> tuple[Outcome, list[Path]]:

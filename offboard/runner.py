@@ -23,6 +23,7 @@ the current state and flies it before exiting (outcome INTERRUPTED).
 
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
@@ -246,6 +247,8 @@ class Runner:
 
     def _fly(self) -> None:
         assert self.flight is not None
+        gc.collect()  # start the flight with a clean heap: no long pause later
+        gc.freeze()
         self._in_flight = True
         self._flight_t0 = self._now()
         if self.recorder is not None:

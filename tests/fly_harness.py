@@ -14,7 +14,7 @@ from processes import stop
 
 from offboard.runner import FlyConfig, Runner
 
-SPEED = 4.0
+SPEED = 3.0
 """Vehicle time runs this many times faster than wall time in these tests."""
 
 

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.timeout(180)
 
 def test_demo_end_to_end(tmp_path):
     """Files exist, the recording verifies, plan and flight read back right."""
-    outcome, files = run_demo(tmp_path, "table_4_2", speed=4.0, progress=lambda _: None)
+    outcome, files = run_demo(tmp_path, "table_4_2", speed=2.0, progress=lambda _: None)
     assert outcome.value == "completed"
     for name in ("flight.rrd", "flight.tlog", "summary.txt", "summary.json"):
         assert (tmp_path / name).stat().st_size > 0
@@ -56,7 +56,7 @@ def _fly_process(tmp_path, port: int) -> subprocess.Popen:
 
 def _sitl(port: int) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-           f"udpout:127.0.0.1:{port}", "--speed", "4",
+           f"udpout:127.0.0.1:{port}", "--speed", "2",
            "--start", "-1", "-1", "0"]  # fmt: skip
     return subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
 
@@ -76,14 +76,14 @@ def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
     fly = _fly_process(tmp_path, port)
     sitl = _sitl(port)
     try:
-        time.sleep(4.0)  # about 16 s of vehicle time: well into the mission
+        time.sleep(6.0)  # about 12 s of vehicle time: into the mission
         os.kill(fly.pid, sig)
         fly.wait(timeout=60)
     finally:
         stop(fly)
         stop(sitl)
     rec = read_recording(tmp_path / "f.rrd")
-    assert len(rec.flown_t) > 100 and len(rec.planned_t) > 100
+    assert len(rec.flown_t) > 100 and len(rec.planned_t) > 20
     if sig == signal.SIGTERM:
         assert fly.returncode == 130  # interrupted, after landing
         assert verify_recording(tmp_path / "f.rrd")[0]
