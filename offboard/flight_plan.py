@@ -102,9 +102,8 @@ class FlightPlan:
         ref = self._reference(t)
         u = ref.u.copy()
         for axes, lead in ((slice(0, 2), ff_lead_s), (slice(2, 3), ff_lead_z_s)):
-            ahead = self._reference(t + lead) if lead > 0 else ref
-            if ahead.segment == ref.segment:
-                u[axes] = ahead.u[axes]
+            if lead > 0:  # across segment ends too: the states join there
+                u[axes] = self._reference(t + lead).u[axes]
         return Reference(ref.position, ref.velocity, u, ref.segment)
 
     def _reference(self, t: float) -> Reference:

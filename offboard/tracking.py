@@ -65,23 +65,20 @@ def _frozen(value: ArrayLike, name: str) -> FloatArray:
 class TrackingGains:
     """Gains of ``U = Kp e_p + Kd e_v + Ki e_i + U_ff``, per world axis.
 
-    The defaults put the outer loop well below the Crazyflie's onboard
-    attitude loop, which rises in about 0.27 s (current firmware) to 0.43 s
-    (the 2014 gains, with 10 % overshoot): a lag of 0.12-0.2 s. Every
-    horizontal change of ``U`` waits for that loop, so the horizontal PD
-    pair is slow and over-damped: ``kp = 2.0``, ``kd = 3.0`` (``omega =
-    1.41`` rad/s, ``zeta = 1.06``). Flown in the SITL on Table 4.2 with the
-    2014 profile this gave the smallest final error (1.5 cm after a 2 s
-    hold, against 4.7 cm with ``omega = 2``, ``zeta = 0.9`` and 15 cm with
-    ``kp = 4``, ``kd = 2``, which rings at the attitude loop's period).
-    Vertically the collective thrust acts directly (motor lag ~0.03 s), so
-    z is stiffer: ``omega = 2.5`` rad/s, ``zeta = 0.9`` (``kp = 6.25``,
-    ``kd = 4.5``). The z integral, ``ki = 1.5``, adds a slow real pole near
-    -0.3 rad/s (about 3 s): it removes a constant bias (thrust-map error,
-    battery sag) without disturbing the transient. The horizontal ``ki =
-    1.0`` is used only with ``integral_axes = "all"``. ``integral_limit =
-    2.0`` m/s^2, about 20 % of gravity, covers a 20 % thrust-map error and
-    at most ~11 degrees of horizontal tilt.
+    The defaults were tuned in the SITL on Table 4.2 with the 2014 profile
+    (whose attitude loop rises in 0.43 s with 10 % overshoot), with the
+    feed-forward led by 0.1 s horizontally and 0.05 s vertically
+    (`offboard.flight_plan.FlightPlan.reference`): horizontally ``kp = 8``,
+    ``kd = 6`` (``omega = 2.8`` rad/s, ``zeta = 1.06``) gave 1.3 / 1.6 cm
+    RMS in x / y; ``kp = 4``, ``kd = 4`` gave 2.6 / 2.0 cm and ``kp = 12``,
+    ``kd = 8`` started to fight the attitude loop's lag (3.1 cm in y, 11 cm
+    max). Vertically the collective thrust acts directly (motor lag ~0.03
+    s): ``kp = 10``, ``kd = 6`` (``omega = 3.2``, ``zeta = 0.95``), 0.9 cm
+    RMS. The z integral, ``ki = 1.5``, adds a slow real pole (a few s): it
+    removes a constant bias (thrust-map error, battery sag) without
+    disturbing the transient. The horizontal ``ki = 1.0`` is used only with
+    ``integral_axes = "all"``. ``integral_limit = 2.0`` m/s^2, about 20 % of
+    gravity, covers a 20 % thrust-map error and at most ~11 degrees of tilt.
 
     Attributes:
         kp: position gains, 1/s^2, (3,), world x, y, z.
@@ -94,8 +91,8 @@ class TrackingGains:
             ``Ki e_i`` on each axis, m/s^2 (>= 0).
     """
 
-    kp: FloatArray = field(default_factory=lambda: np.array([2.0, 2.0, 6.25]))
-    kd: FloatArray = field(default_factory=lambda: np.array([3.0, 3.0, 4.5]))
+    kp: FloatArray = field(default_factory=lambda: np.array([8.0, 8.0, 10.0]))
+    kd: FloatArray = field(default_factory=lambda: np.array([6.0, 6.0, 6.0]))
     ki: FloatArray = field(default_factory=lambda: np.array([1.0, 1.0, 1.5]))
     integral_axes: IntegralAxes = "z"
     integral_limit: float = 2.0
