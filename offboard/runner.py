@@ -71,7 +71,7 @@ class FlyConfig:
     tlog: Path | None = None
     signing_key: Path | None = None
     yaw_mode: YawMode = YawMode.HOLD
-    hold_s: float = 2.0
+    hold_s: float = 3.0
     thrust_scale: float = 1.0
     ff_lead_s: float = 0.1
     ff_lead_z_s: float = 0.05
@@ -200,6 +200,8 @@ class Runner:
                 "planner": mission_plan.summary(),
                 "flight_segments": self.log.segments,
             })  # fmt: skip
+        gc.collect()  # now, on the ground: a full collection later could stall the
+        gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
         self.progress(f"planned {', '.join(self.log.segments)}: "
                       f"{self.flight.duration:.2f} s")  # fmt: skip
 
@@ -247,8 +249,6 @@ class Runner:
 
     def _fly(self) -> None:
         assert self.flight is not None
-        gc.collect()  # start the flight with a clean heap: no long pause later
-        gc.freeze()
         self._in_flight = True
         self._flight_t0 = self._now()
         if self.recorder is not None:
