@@ -24,6 +24,9 @@ from offboard.tracking import Envelope, TrackingController, TrackingGains
 from protocol.frames import yaw_ned_from_yaw_world
 from protocol.quaternion import q_from_euler_zyx
 
+G = 9.81
+SCALE_LIMIT = 0.3
+"""The thrust-efficiency correction stays within +-30 %."""
 LEVEL_MASK = 7
 """SET_ATTITUDE_TARGET type_mask: attitude + thrust, body rates ignored."""
 
@@ -61,28 +64,45 @@ class Guidance:
         gains: TrackingGains | None = None,
         yaw_mode: YawMode = YawMode.HOLD,
         yaw_hold: float | None = None,
+        adaptive_thrust: bool = True,
     ):
         self.limits = limits
         self.thrust_map = thrust_map
         self.tracker = TrackingController(
             gains or TrackingGains(), Envelope.from_limits(limits)
         )
+        self.adaptive_thrust = adaptive_thrust
         self._yaw_mode = yaw_mode
         self._yaw_hold = yaw_hold
         self._attitude: AttitudeCommander | None = None
 
     def step(self, t: float, ref: Reference, est: Estimate, yaw: float) -> Setpoint:
-        """The setpoint at vehicle time ``t`` for the vehicle's yaw ``yaw`` (rad)."""
+        """The setpoint at vehicle time ``t`` for the vehicle's yaw ``yaw`` (rad).
+
+        With ``adaptive_thrust`` the z integral is read as a thrust efficiency:
+        a vehicle that needs ``g + i_z`` to hover makes ``g / (g + i_z)`` of
+        the force asked for, in every direction. So the integral is taken out
+        of ``U`` and the total force scaled by ``(g + i_z) / g`` instead: the
+        same thrust at hover, and horizontal accelerations no longer short by
+        the same factor (a thrust-map error otherwise shows as a lateral lag).
+        """
         cmd = self.tracker.update(
             t, ref.position, ref.velocity, ref.u, est.position_world, est.velocity_world
         )
+        u, scale = cmd.u_world, 1.0
+        if self.adaptive_thrust:
+            i_z = float(cmd.integral[2])
+            scale = min(max((G + i_z) / G, 1.0 - SCALE_LIMIT), 1.0 + SCALE_LIMIT)
+            u = u - np.array([0.0, 0.0, i_z])
+            if u[2] <= 0.0:  # keep a direction that points up
+                u, scale = cmd.u_world, 1.0
         if self._attitude is None:  # HOLD keeps the yaw found at the first step
             hold = yaw if self._yaw_hold is None else self._yaw_hold
             self._attitude = AttitudeCommander(self._yaw_mode, self.limits.mass, hold)
-        att = self._attitude.command(cmd.u_world, yaw, ref.velocity)
+        att = self._attitude.command(u, yaw, ref.velocity)
         return Setpoint(
             q_ned_frd=att.q_ned_frd,
-            thrust=self.thrust_map.normalized_from_force(att.thrust_n),
+            thrust=self.thrust_map.normalized_from_force(att.thrust_n * scale),
             type_mask=att.type_mask,
             body_yaw_rate_frd=att.body_yaw_rate_frd or 0.0,
             u_world=cmd.u_world,
