@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import tomllib
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +29,7 @@ from offboard.mission import (
     VehicleLimits,
     Waypoint,
 )
+from offboard.shipped import find_file, shipped_names
 
 _KEYS: dict[str, set[str]] = {
     "": {"name", "description", "vehicle", "time", "room", "start", "final"}
@@ -47,19 +47,17 @@ _REQUIRED_SECTIONS = ("vehicle", "time", "room", "start", "final")
 
 def shipped_missions() -> list[str]:
     """Names of the missions that ship with the package."""
-    folder = resources.files("offboard") / "missions"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("missions")
 
 
 def resolve_mission(name_or_path: str | Path) -> Path:
     """A path as given, or the shipped mission of that name."""
     path = Path(name_or_path)
-    if path.exists():
+    if path.exists():  # a directory too: reading it gives the clear error
         return path
-    shipped = resources.files("offboard") / "missions" / f"{path.stem}.toml"
-    bare = path.parent == Path(".")  # only a bare name means a shipped mission
-    if bare and path.suffix in ("", ".toml") and shipped.is_file():
-        return Path(str(shipped))
+    found = find_file(name_or_path, "missions")
+    if found is not None:
+        return found
     raise MissionError(
         "mission",
         str(name_or_path),

@@ -50,7 +50,6 @@ import math
 import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +57,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from offboard.errors import InputError
+from offboard.shipped import find_file, shipped_names
 from protocol.thrust import LEGACY_THRUST_FULL, LEGACY_THRUST_WIRE_MAX
 
 _KEYS: dict[str, set[str]] = {
@@ -388,8 +388,7 @@ def fit_thrust_map(
 
 def thrust_map_names() -> list[str]:
     """Names of the thrust maps that ship with the package."""
-    folder = resources.files("offboard") / "thrust_maps"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("thrust_maps")
 
 
 def resolve_thrust_map(name_or_path: str | Path) -> Path:
@@ -404,13 +403,9 @@ def resolve_thrust_map(name_or_path: str | Path) -> Path:
     Raises:
         ThrustMapError: If it is neither.
     """
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    name = path.name if path.name.endswith(".toml") else f"{path.name}.toml"
-    shipped = resources.files("offboard") / "thrust_maps" / name
-    if path.parent == Path(".") and shipped.is_file():
-        return Path(str(shipped))
+    found = find_file(name_or_path, "thrust_maps")
+    if found is not None:
+        return found
     raise ThrustMapError(
         "thrust map",
         str(name_or_path),
