@@ -68,6 +68,16 @@ FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | 255
 """Reported as PX4 1.15.0 release: the PX4 behaviour this emulates."""
 
 
+_SNAPSHOT_STREAMS = {
+    "HEARTBEAT": telemetry.heartbeat,
+    "ATTITUDE_QUATERNION": telemetry.attitude_quaternion,
+    "ATTITUDE": telemetry.attitude,
+    "LOCAL_POSITION_NED": telemetry.local_position,
+    "EXTENDED_SYS_STATE": telemetry.extended_sys_state,
+}
+"""Streams built from the vehicle snapshot alone."""
+
+
 @dataclass(frozen=True)
 class ServerConfig:
     """Identity and failsafe settings of the emulated vehicle."""
@@ -375,14 +385,7 @@ class VehicleServer:
             return telemetry.battery_status()
         if name == "HOME_POSITION":
             return telemetry.home_position(self._home)
-        builders = {
-            "HEARTBEAT": telemetry.heartbeat,
-            "ATTITUDE_QUATERNION": telemetry.attitude_quaternion,
-            "ATTITUDE": telemetry.attitude,
-            "LOCAL_POSITION_NED": telemetry.local_position,
-            "EXTENDED_SYS_STATE": telemetry.extended_sys_state,
-        }
-        return builders[name](s)
+        return _SNAPSHOT_STREAMS[name](s)
 
     def _armable(self) -> bool:
         v = self.vehicle
