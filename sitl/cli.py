@@ -2,6 +2,8 @@
 
     sitl [--profile cf1-2014|cf21] [--link udpout:127.0.0.1:14540] [--speed K]
          [--mocap-rate HZ] [--mocap-noise M] [--signing-key FILE] [--tlog FILE]
+         [--loss P] [--latency S] [--jitter S] [--duplicate P] [--reorder P]
+         [--outage T1:T2 ...] [--mocap-outage T1:T2 ...]   (sitl.fault_cli)
 
 It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
 socket and the tlog) and logs one line per state change to stderr.
@@ -17,6 +19,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from protocol.errors import ProtocolError
+from sitl.fault_cli import (
+    add_fault_arguments,
+    impairment_from_args,
+    mocap_outages_from_args,
+)
 from sitl.mocap import MocapConfig
 from sitl.profile import ProfileError, profile_names
 from sitl.runner import Sitl, SitlConfig
@@ -70,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
         help="stop after this much vehicle time, s",
     )
     p.add_argument("--seed", type=int)
+    add_fault_arguments(p)
     return p  # fmt: skip
 
 
@@ -84,6 +92,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
             noise_m=a.mocap_noise,
             latency_s=a.mocap_latency,
             dropout_p=a.mocap_dropout,
+            outages=mocap_outages_from_args(a),
         ),
         attitude_noise_rad=a.attitude_noise,
         server=ServerConfig(system_id=a.sysid),
@@ -92,6 +101,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         tlog=a.tlog,
         duration_s=a.duration,
         seed=a.seed,
+        link_impairment=impairment_from_args(a),
     )
 
 

@@ -24,6 +24,8 @@ from protocol.link import UdpLink
 from protocol.signing import SigningConfig, load_signing_key
 from protocol.tlog import TlogWriter
 from sitl.clock import VehicleClock
+from sitl.impaired_link import ImpairedLink
+from sitl.impairment import ImpairmentConfig
 from sitl.mocap import Mocap, MocapConfig
 from sitl.profile import load_profile
 from sitl.server import Outgoing, ServerConfig, VehicleServer
@@ -48,6 +50,8 @@ class SitlConfig:
     duration_s: float = float("inf")
     seed: int | None = None
     attitude_noise_rad: float = 0.0
+    link_impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
+    """Loss, latency, ... of the emulator's own link, both ways (vehicle s)."""
 
 
 def _log(t: float, text: str) -> None:
@@ -74,8 +78,15 @@ class Sitl:
         self._codec = Codec(ids.system_id, ids.component_id, signing)
         self._mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
         self._tlog = TlogWriter(config.tlog) if config.tlog else None
-        self.link = UdpLink(config.link, self._codec, self._tlog)
+        self.link = self._open_link()
         self.clock = VehicleClock(config.speed)
+
+    def _open_link(self) -> UdpLink:
+        c = self.config
+        if not c.link_impairment.active:
+            return UdpLink(c.link, self._codec, self._tlog)
+        return ImpairedLink(c.link, self._codec, self._tlog, c.link_impairment,
+                            lambda: self.vehicle.t, c.seed)  # fmt: skip
 
     def _send(self, out: list[Outgoing]) -> None:
         for o in out:
