@@ -24,6 +24,8 @@ from sitl.fault_cli import (
     impairment_from_args,
     mocap_outages_from_args,
 )
+from sitl.fleet import Fleet
+from sitl.fleet_cli import add_fleet_arguments, fleet_config_from_args
 from sitl.mocap import MocapConfig
 from sitl.profile import ProfileError, profile_names
 from sitl.runner import Sitl, SitlConfig
@@ -63,10 +65,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--start",
         type=float,
-        nargs=3,
+        nargs="+",
         default=(0.0, 0.0, 0.0),
-        metavar=("X", "Y", "Z"),
-        help="start position, world m (z up)",
+        metavar="X Y Z",
+        help="start position, world m (z up); X Y Z per vehicle with --vehicles",
     )
     p.add_argument("--signing-key", type=Path)
     p.add_argument("--tlog", type=Path)
@@ -78,11 +80,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int)
     add_fault_arguments(p)
+    add_fleet_arguments(p)
     return p  # fmt: skip
 
 
 def config_from_args(a: argparse.Namespace) -> SitlConfig:
     """The run configuration from parsed arguments."""
+    if len(a.start) != 3:
+        raise ValueError(f"--start {a.start}: expected X Y Z")
     return SitlConfig(
         profile=a.profile,
         link=a.link,
@@ -109,7 +114,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sitl`` console script; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        sitl = Sitl(config_from_args(args))
+        if args.vehicles > 1:
+            sitl = Fleet(fleet_config_from_args(args))
+        else:
+            sitl = Sitl(config_from_args(args))
     except (ValueError, ProtocolError, ProfileError, OSError) as exc:
         print(f"sitl: {exc}", file=sys.stderr)
         return 2

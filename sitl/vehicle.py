@@ -105,6 +105,14 @@ class Vehicle:
         self._commander.receive(sp, self._tick)
         self._last_setpoint = sp
 
+    def crash(self) -> None:
+        """Latch a crash from outside (a collision): motors cut, arming refused.
+
+        The vehicle falls from where it is; `crashed` stays True.
+        """
+        self._body.crashed = True
+        self._motors_enabled = False
+
     def set_motors_enabled(self, enabled: bool) -> None:
         """Enable (armed) or force to 0 (disarmed) the four motor commands."""
         self._motors_enabled = bool(enabled)
