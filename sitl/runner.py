@@ -9,7 +9,8 @@ arrives. Vehicle time runs ``speed`` times faster than wall time.
 
 `Sitl.run` returns when asked to stop (SIGINT/SIGTERM in the CLI, a
 ``stop`` event in tests, or ``duration_s`` of vehicle time), and always
-closes the socket and the tlog.
+closes the socket and the tlog. Refused input is reported as
+`sitl.rejections` says (stderr and STATUSTEXT, a summary line at exit).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from sitl.impaired_link import ImpairedLink
 from sitl.impairment import ImpairmentConfig
 from sitl.mocap import Mocap, MocapConfig
 from sitl.profile import load_profile
+from sitl.rejections import RejectionLog, summary
 from sitl.server import Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
 
@@ -80,6 +82,8 @@ class Sitl:
         self._tlog = TlogWriter(config.tlog) if config.tlog else None
         self.link = self._open_link()
         self.clock = VehicleClock(config.speed)
+        self.rejections = RejectionLog()
+        self._closed = False
 
     def _open_link(self) -> UdpLink:
         c = self.config
@@ -96,6 +100,10 @@ class Sitl:
         now = self.vehicle.t
         for rx in self.link.recv(timeout_s):
             self._send(self.server.handle(rx, now))
+        for text in self.rejections.update(now, self._codec.rejected,
+                                           self.server.rejected):  # fmt: skip
+            _log(now, text)
+            self._send(self.server.status_text(now, text.split(":")[0], text))
 
     def _advance(self, until: float) -> None:
         """Step the vehicle to ``until`` (s), stopping at every event."""
@@ -134,8 +142,20 @@ class Sitl:
         finally:
             self.close()
 
+    def rejection_report(self) -> str:
+        """What came in and what was refused, by reason (the exit summary)."""
+        s = self.link.stats()
+        counts = self._codec.rejected + self.server.rejected
+        return (
+            f"received {s.datagrams_received} datagrams, {s.frames_received} frames;"
+            f" rejected: {summary(counts)}"
+        )
+
     def close(self) -> None:
-        """Close the socket and flush the tlog (idempotent)."""
+        """Close the socket and flush the tlog (idempotent); log the rejections."""
+        if not self._closed:
+            self._closed = True
+            _log(self.vehicle.t, self.rejection_report())
         self.link.close()
         if self._tlog is not None:
             self._tlog.close()

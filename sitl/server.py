@@ -19,6 +19,7 @@ at 100 Hz instead.
 
 from __future__ import annotations
 
+import math
 import struct
 from collections import Counter
 from dataclasses import dataclass, field
@@ -42,6 +43,7 @@ from protocol.messages import (
     SetAttitudeTarget,
     StatusText,
     Timesync,
+    Unknown,
 )
 from sitl import autopilot, telemetry
 from sitl.commander import CommanderState, LegacySetpoint
@@ -123,11 +125,15 @@ class VehicleServer:
     def handle(self, rx: Received, now: float) -> list[Outgoing]:
         """Answer one received message at vehicle time ``now``."""
         if rx.src_system == self.config.system_id:
-            return []  # our own traffic echoed back
+            self.rejected["own_system"] += 1  # our own traffic echoed, or a spoof
+            return []
         msg = rx.message
         target = getattr(msg, "target_system", 0)
         if target not in (0, self.config.system_id):
             self.rejected["other_system"] += 1
+            return []
+        if isinstance(msg, Unknown):
+            self.rejected["unknown_message"] += 1
             return []
         handler = self._HANDLERS.get(type(msg))
         return handler(self, rx, now) if handler else []
@@ -149,7 +155,12 @@ class VehicleServer:
 
     def _command(self, rx: Received, now: float) -> list[Outgoing]:
         msg: CommandLong | CommandInt = rx.message  # type: ignore[assignment]
-        result, extra = self._run_command(msg, now)
+        problem = _command_problem(msg)
+        if problem:
+            self.rejected["bad_command"] += 1
+            result, extra = Result.DENIED, self._text(now, "bad_command", problem)
+        else:
+            result, extra = self._run_command(msg, now)
         self._apply_changes()
         ack = CommandAck(
             command=msg.command, result=int(result),
@@ -223,6 +234,10 @@ class VehicleServer:
         msg: ParamSet = rx.message  # type: ignore[assignment]
         if msg.param_id not in self.params.values():
             return self._text(now, "param", f"unknown parameter {msg.param_id}")
+        if not math.isfinite(msg.param_value):
+            self.rejected["bad_param"] += 1
+            text = f"{msg.param_id} = {msg.param_value}: expected a finite value"
+            return [self._param_value(msg.param_id), *self._text(now, "param", text)]
         out = []
         if self.params.set(msg.param_id, msg.param_value):
             self.sm.config = self.params.failsafe
@@ -290,6 +305,10 @@ class VehicleServer:
         MissionRequestList: _mission_list,
         FileTransferProtocol: _ftp,
     }
+
+    def status_text(self, now: float, key: str, text: str) -> list[Outgoing]:
+        """A STATUSTEXT from outside the server (e.g. a rejection report)."""
+        return self._text(now, key, text)
 
     def _text(self, now: float, key: str, text: str) -> list[Outgoing]:
         """A STATUSTEXT, at most one per ``key`` per second of vehicle time.
@@ -417,3 +436,30 @@ class VehicleServer:
     def take_events(self) -> list[str]:
         """State changes to log (armed, mode, failsafe), oldest first."""
         return self.sm.take_events()
+
+
+_COMMAND_PARAMS = {
+    CMD_ARM_DISARM: ((1, 0, 1),),
+    CMD_DO_SET_MODE: ((1, 0, 255), (2, 0, 255), (3, 0, 255)),
+    CMD_REQUEST_MESSAGE: ((1, 0, 2**24 - 1),),
+    CMD_SET_MESSAGE_INTERVAL: ((1, 0, 2**24 - 1), (2, -1, math.inf)),
+}
+"""Per implemented command: (param index, lowest, highest) of what it uses."""
+
+
+def _command_problem(msg: CommandLong | CommandInt) -> str | None:
+    """Why a command's parameters are unusable (NaN, inf, out of range), or None.
+
+    Arming takes param1 rounded to 0 or 1, as PX4 does; the mode and message
+    ids must be whole numbers in their wire ranges, so nothing non-finite
+    ever reaches ``int()`` or a stream interval.
+    """
+    for index, low, high in _COMMAND_PARAMS.get(msg.command, ()):
+        value = getattr(msg, f"param{index}")
+        if msg.command == CMD_ARM_DISARM and math.isfinite(value):
+            value = round(value)
+        if not math.isfinite(value) or not low <= value <= high:
+            return (
+                f"command {msg.command} param{index} = {value}: expected {low}..{high}"
+            )
+    return None
