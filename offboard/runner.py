@@ -43,6 +43,7 @@ from offboard.mission_file import load_mission, resolve_mission
 from offboard.outcome import Outcome
 from offboard.planning import InfeasibleMission, plan
 from offboard.recording import FlightRecorder
+from offboard.rejections import Rejections
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
 from protocol.codec import Codec
@@ -118,7 +119,8 @@ class Runner:
         self._tlog = TlogWriter(config.tlog) if config.tlog else None
         self.link = UdpLink(config.connect, Codec(OWN_SYSID, OWN_COMPID, signing),
                             self._tlog)  # fmt: skip
-        self.state = VehicleState(config.sysid)
+        self.rejections = Rejections(self.progress)
+        self.state = VehicleState(config.sysid, self.rejections)
         self.observer = VelocityObserver(ObserverParams())
         self.log = FlightLog(self.mission.name, config.profile)
         self.guidance = Guidance(self.mission.vehicle, self.thrust_map,
@@ -154,6 +156,7 @@ class Runner:
             if self._tlog is not None:
                 self._tlog.close()
         summary = self.log.summary(outcome)
+        summary["rejected"] = self._rejected()
         if self.recorder is not None:
             self.recorder.log_outcome(summary)
             self.recorder.close()
@@ -175,7 +178,22 @@ class Runner:
             if self.stop.is_set():
                 raise FlightEnded(Outcome.INTERRUPTED, "interrupted while connecting")
             self._receive(0.05)
+        self._pin_vehicle()
         self.progress(f"connected to system {self.state.system_id}")
+
+    def _pin_vehicle(self) -> None:
+        """Listen to the vehicle's address only (nobody else can redirect us)."""
+        sysid = self.state.system_id
+        address = self.link.peer_address(sysid, 1) if sysid is not None else None
+        if self.link.url.mode == "udpin" and address is not None:
+            self.link.pin_peer(address)
+
+    def _rejected(self) -> dict[str, dict[str, int]]:
+        """Refused input: the codec's (undecodable) and the state's (unbelievable)."""
+        return {
+            "decode": dict(sorted(self.link.codec.rejected.items())),
+            "input": self.rejections.as_dict(),
+        }
 
     def _preflight(self) -> None:
         mission_plan = self._plan_mission()
@@ -404,6 +422,7 @@ class Runner:
         wall = time.monotonic()
         for rx in self.link.recv(max(0.0, timeout_s)):
             self.state.accept(rx, wall)
+        self.rejections.follow("decode:", self.link.codec.rejected)
 
     def _ingest_fixes(self) -> None:
         for fix in self.state.take_fixes():

@@ -7,15 +7,25 @@ estimator type), command acknowledgements and status texts. Frames are
 converted once, here: MAVLink NED/FRD in, world (z up) out. Times are
 vehicle seconds since boot, from the messages' own stamps, and `clock`
 follows them (`offboard.vehicle_clock`).
+
+Nothing a datagram says is believed blindly: messages of other systems,
+non-finite or out-of-range fields, a quaternion that is not a unit one,
+time stamps more than ``MAX_STAMP_JUMP_S`` from the vehicle clock (which
+would throw the clock, and every deadline with it, off) and repeated
+motion-capture fixes are dropped and counted in ``rejections``
+(`offboard.rejections`); nothing of the state changes. A vehicle that
+reboots mid-session therefore goes silent to the runner (telemetry lost).
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
+from offboard.rejections import Rejections
 from offboard.vehicle_clock import VehicleClockEstimate
 from protocol.codec import Received
 from protocol.frames import world_from_ned, yaw_world_from_yaw_ned
@@ -33,6 +43,14 @@ from protocol.modes import BaseMode, LandedState, mode_name
 
 ESTIMATOR_MOCAP = 6
 AUTOPILOT_COMPONENT = 1
+MAX_STAMP_JUMP_S = 2.0
+"""Largest believable distance of a telemetry stamp from the vehicle clock, s."""
+MAX_POSITION_M = 1000.0
+"""Largest believable position coordinate, m (anything further is corrupt)."""
+MAX_SPEED_M_S = 100.0
+"""Largest believable velocity component, m/s."""
+MAX_QUEUED = 256
+"""Fixes and ACKs kept between two reads at most (a flood cannot grow memory)."""
 
 
 @dataclass(frozen=True)
@@ -46,8 +64,11 @@ class MocapFix:
 class VehicleState:
     """The latest of everything one vehicle (``system_id``) reports."""
 
-    def __init__(self, system_id: int | None = None):
+    def __init__(
+        self, system_id: int | None = None, rejections: Rejections | None = None
+    ):
         self.system_id = system_id
+        self.rejections = rejections or Rejections()
         self.clock = VehicleClockEstimate()
         self.armed = False
         self.mode = ""
@@ -59,24 +80,42 @@ class VehicleState:
         self.velocity_world: np.ndarray | None = None
         self.last_heartbeat_wall: float | None = None
         self.last_telemetry_t: float | None = None
-        self.fixes: deque[MocapFix] = deque()
-        self.acks: deque[CommandAck] = deque()
+        self.fixes: deque[MocapFix] = deque(maxlen=MAX_QUEUED)
+        self.acks: deque[CommandAck] = deque(maxlen=MAX_QUEUED)
         self.texts: deque[str] = deque(maxlen=50)
+        self._last_fix_t: float | None = None
 
     def accept(self, rx: Received, wall: float) -> None:
         """Take one received message (others' traffic is ignored)."""
         if self.system_id is None and isinstance(rx.message, Heartbeat):
             if rx.src_component == AUTOPILOT_COMPONENT and rx.message.type != 6:
                 self.system_id = rx.src_system  # the first vehicle heard (not a GCS)
-        if rx.src_system != self.system_id:
-            return
         handler = self._HANDLERS.get(type(rx.message))
+        if rx.src_system != self.system_id:
+            if handler is not None and self.system_id is not None:
+                self._reject(rx, "wrong_sysid", f"system {rx.src_system}")
+            return
         if handler is not None:
             handler(self, rx, wall)
 
+    def _reject(self, rx: Received, kind: str, detail: str) -> None:
+        name = rx.message.mavlink_name  # type: ignore[union-attr]
+        self.rejections.reject(f"{kind}:{name}", detail)
+
+    def _believable(self, rx: Received, t: float, *values: float) -> bool:
+        """Finite fields and a stamp near the vehicle clock, else counted."""
+        if not all(math.isfinite(v) for v in values):
+            self._reject(rx, "non_finite", f"fields {values}")
+            return False
+        if self.clock.synced and abs(t - self.clock.now()) > MAX_STAMP_JUMP_S:
+            now = self.clock.now()
+            self._reject(rx, "time_jump", f"stamp {t:.3f} s, clock {now:.3f} s")
+            return False
+        return True
+
     def _stamp(self, t: float) -> None:
         self.clock.observe(t)
-        self.last_telemetry_t = t
+        self.last_telemetry_t = max(t, self.last_telemetry_t or t)
 
     def _heartbeat(self, rx: Received, wall: float) -> None:
         if rx.src_component != AUTOPILOT_COMPONENT:
@@ -92,27 +131,56 @@ class VehicleState:
 
     def _attitude(self, rx: Received, wall: float) -> None:
         msg: Attitude = rx.message  # type: ignore[assignment]
+        t = msg.time_boot_ms * 1e-3
+        if not self._believable(rx, t, msg.roll, msg.pitch, msg.yaw):
+            return
+        if max(abs(msg.roll), abs(msg.pitch), abs(msg.yaw)) > 2 * math.pi:
+            self._reject(rx, "out_of_range", f"angles {msg.roll, msg.pitch, msg.yaw}")
+            return
         self.yaw_world = yaw_world_from_yaw_ned(msg.yaw)
-        self._stamp(msg.time_boot_ms * 1e-3)
+        self._stamp(t)
 
     def _attitude_q(self, rx: Received, wall: float) -> None:
         msg: AttitudeQuaternion = rx.message  # type: ignore[assignment]
-        self.q_ned_frd = np.array(msg.q_ned_frd, dtype=float)
-        self._stamp(msg.time_boot_ms * 1e-3)
+        t = msg.time_boot_ms * 1e-3
+        if not self._believable(rx, t, *msg.q_ned_frd):
+            return
+        q = np.array(msg.q_ned_frd, dtype=float)
+        if abs(np.linalg.norm(q) - 1.0) > 1e-2:
+            self._reject(rx, "out_of_range", f"|q| = {np.linalg.norm(q):.4g}")
+            return
+        self.q_ned_frd = q
+        self._stamp(t)
 
     def _local_position(self, rx: Received, wall: float) -> None:
         msg: LocalPositionNed = rx.message  # type: ignore[assignment]
-        self.position_world = world_from_ned(np.array(msg.pos_ned))
-        self.velocity_world = world_from_ned(np.array(msg.vel_ned))
-        self._stamp(msg.time_boot_ms * 1e-3)
+        t = msg.time_boot_ms * 1e-3
+        if not self._believable(rx, t, *msg.pos_ned, *msg.vel_ned):
+            return
+        pos, vel = np.array(msg.pos_ned, dtype=float), np.array(msg.vel_ned, float)
+        if np.abs(pos).max() > MAX_POSITION_M or np.abs(vel).max() > MAX_SPEED_M_S:
+            self._reject(rx, "out_of_range", f"pos {pos.tolist()} vel {vel.tolist()}")
+            return
+        self.position_world = world_from_ned(pos)
+        self.velocity_world = world_from_ned(vel)
+        self._stamp(t)
 
     def _odometry(self, rx: Received, wall: float) -> None:
         msg: Odometry = rx.message  # type: ignore[assignment]
         if msg.estimator_type != ESTIMATOR_MOCAP:
             return
+        t = msg.time_usec * 1e-6
+        if not self._believable(rx, t, *msg.pos_ned):
+            return
         pos = np.array(msg.pos_ned, dtype=float)
-        if np.all(np.isfinite(pos)):
-            self.fixes.append(MocapFix(msg.time_usec * 1e-6, world_from_ned(pos)))
+        if np.abs(pos).max() > MAX_POSITION_M:
+            self._reject(rx, "out_of_range", f"pos {pos.tolist()}")
+            return
+        if self._last_fix_t is not None and t <= self._last_fix_t:
+            self._reject(rx, "old_fix", f"stamp {t:.6f} s after {self._last_fix_t} s")
+            return
+        self._last_fix_t = t
+        self.fixes.append(MocapFix(t, world_from_ned(pos)))
 
     def _extended(self, rx: Received, wall: float) -> None:
         msg: ExtendedSysState = rx.message  # type: ignore[assignment]

@@ -147,6 +147,7 @@ class _PeerTrack:
     last_heartbeat_s: float | None = None
     last_seq: int | None = None
     lost: int = 0
+    address: Address | None = None
 
     def count(self, received: Received, now_s: float) -> None:
         if self.last_seq is not None and received.seq != self.last_seq:
@@ -296,6 +297,30 @@ class UdpLink:
             self._tlog.flush_if_due()
         return received
 
+    def peer_address(self, sysid: int, compid: int) -> Address | None:
+        """Where the last frame from (sysid, compid) came from, None if never."""
+        track = self._peers.get((sysid, compid))
+        return None if track is None else track.address
+
+    def pin_peer(self, address: Address) -> None:
+        """Talk to ``address`` only from now on (udpin; udpout is pinned already).
+
+        The socket is connected to it, so the kernel drops datagrams from
+        anyone else (as for udpout): a stranger can no longer redirect the
+        replies or cost a decode.
+
+        Raises:
+            ProtocolError: The link is closed or the address is unusable.
+        """
+        sock = self._socket()
+        try:
+            sock.connect(address)
+        except OSError as exc:
+            raise ProtocolError(
+                f"link {self.url}: cannot pin {address} ({exc})"
+            ) from exc
+        self._peer = address
+
     def heartbeat_age(self, sysid: int, compid: int) -> float | None:
         """Seconds since the last HEARTBEAT from (sysid, compid), None if never."""
         track = self._peers.get((sysid, compid))
@@ -386,7 +411,9 @@ class UdpLink:
         for frame in frames:
             self._counters.frames_received += 1
             peer_id = (frame.src_system, frame.src_component)
-            self._peers.setdefault(peer_id, _PeerTrack()).count(frame, now_s)
+            track = self._peers.setdefault(peer_id, _PeerTrack())
+            track.count(frame, now_s)
+            track.address = address
             if isinstance(frame.message, Timesync) and frame.message.tc1 != 0:
                 self._measure_timesync(frame.message.ts1, now_s)
             if self._tlog is not None:

@@ -6,7 +6,7 @@ import socket
 import subprocess
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -42,12 +42,19 @@ def _free_port() -> int:
 
 @contextmanager
 def sitl_and_runner(
-    mission: str, *sitl_args: str, sitl_listens: bool = False, **config
+    mission: str,
+    *sitl_args: str,
+    sitl_listens: bool = False,
+    sitl_sends_to: Callable[[int], int] | None = None,
+    sitl_stderr=subprocess.DEVNULL,
+    **config,
 ) -> Iterator[Flight]:
     """A cf1-2014 SITL on the mission's start and a runner for ``mission``.
 
     By default the runner listens and the SITL sends to it (PX4 style); with
     ``sitl_listens`` the SITL listens on the port and the runner sends.
+    ``sitl_sends_to(runner_port)`` gives the port the SITL sends to instead
+    (a relay in between); ``sitl_stderr`` takes the SITL's log (a file).
     """
     log: list[str] = []
     if sitl_listens:
@@ -59,12 +66,15 @@ def sitl_and_runner(
     runner = Runner(FlyConfig(mission=mission, connect=connect, **config),
                     progress=log.append)  # fmt: skip
     if not sitl_listens:
-        sitl_link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
+        port = runner.link.local_address[1]
+        if sitl_sends_to is not None:
+            port = sitl_sends_to(port)
+        sitl_link = f"udpout:127.0.0.1:{port}"
     start = runner.mission.start_position
     cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link", sitl_link,
            "--speed", str(SPEED), "--start", str(start[0]), str(start[1]), "0",
            "--seed", "1", *sitl_args]  # fmt: skip
-    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    sitl = subprocess.Popen(cmd, stderr=sitl_stderr)
     try:
         yield Flight(runner, sitl, log)
     finally:
