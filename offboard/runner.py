@@ -43,6 +43,8 @@ from offboard.mission_file import load_mission, resolve_mission
 from offboard.outcome import Outcome
 from offboard.planning import InfeasibleMission, plan
 from offboard.recording import FlightRecorder
+from offboard.start_gate import hold_at_start
+from offboard.swarm_member import SwarmMember
 from offboard.rejections import Rejections
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
@@ -107,11 +109,15 @@ class Runner:
         config: FlyConfig,
         stop: threading.Event | None = None,
         progress: Callable[[str], None] | None = None,
+        member: SwarmMember | None = None,
     ):
         self.config = config
+        self.member = member
         self.stop = stop or threading.Event()
         self.progress = progress or (lambda _text: None)
-        self.mission: Mission = load_mission(config.mission)
+        self.mission: Mission = (
+            member.mission if member else load_mission(config.mission)
+        )
         self.thrust_map = load_thrust_map(config.profile).scaled(config.thrust_scale)
         signing = None
         if config.signing_key is not None:
@@ -210,6 +216,8 @@ class Runner:
                                        self.config.hold_s)  # fmt: skip
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+        if self.member is not None:  # hover at the start until the swarm starts
+            self.flight = hold_at_start(self.flight, self.mission.start_position)
         self.log.fuel_planned = mission_plan.fuel
         self.log.segments = [s.name for s in self.flight.segments]
         if self.recorder is not None:
@@ -224,6 +232,8 @@ class Runner:
                       f"{self.flight.duration:.2f} s")  # fmt: skip
 
     def _plan_mission(self):
+        if self.member is not None:
+            return self.member.mission_plan
         c = self.config
         flown = with_margins(
             self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg)
@@ -342,6 +352,8 @@ class Runner:
         if self.stop.is_set() and not self._landing:
             self._land_now(t)
         ft = t - self._flight_t0
+        if self.member is not None:
+            self._pass_gate(t, ft)
         ref = self.flight.reference(ft, self.config.ff_lead_s, self.config.ff_lead_z_s)
         est = self.observer.estimate(t)
         sp = self.guidance.step(t, ref, est, self._yaw())
@@ -349,6 +361,19 @@ class Runner:
             sp = self.guidance.idle(self._yaw())
         self._account(ft, ref, est, sp)
         return sp
+
+    def _pass_gate(self, t: float, ft: float) -> None:
+        """Swarm flights: end the wait at the start when the whole swarm is there."""
+        assert self.member is not None and self.flight is not None
+        pos = self.observer.estimate(t).position_world
+        released = self.member.gate.step(self.member.name, self.flight, ft, pos,
+                                         self.state.clock.rate)  # fmt: skip
+        if released is not None:
+            self.flight = released
+            start = released.segment("mission").start_t  # type: ignore[union-attr]
+            self.progress(f"swarm start at flight time {start:.2f} s")
+            if self.recorder is not None:
+                self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
     def _record(self, t: float, ref, est, sp: Setpoint, error: float) -> None:
         if self.recorder is None:
@@ -382,6 +407,9 @@ class Runner:
     def _account(self, ft: float, ref, est, sp: Setpoint) -> None:
         error = float(np.linalg.norm(ref.position - est.position_world))
         self._record(self._flight_t0 + ft, ref, est, sp, error)
+        if self.member is not None and self.member.on_tick is not None:
+            self.member.on_tick(self.member.name, self._flight_t0 + ft, ref.segment,
+                                est.position_world)  # fmt: skip
         if ft >= self._next_progress:
             self._next_progress = ft + PROGRESS_S
             e = np.round(ref.position - est.position_world, 3).tolist()
