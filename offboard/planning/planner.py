@@ -77,8 +77,14 @@ class _Solved:
     build_s: float
 
 
-def _solve(m: Mission, s: PlannerSettings, exclude=frozenset()) -> _Solved | None:
-    """Formulate and solve ``m`` once; None when infeasible."""
+def _solve(
+    m: Mission, s: PlannerSettings, exclude=frozenset(), warm_start=None
+) -> _Solved | None:
+    """Formulate and solve ``m`` once; None when infeasible.
+
+    ``warm_start`` (a z of the QP's layout) is passed to the QP solver as
+    its initial guess; Clarabel (interior point) takes none.
+    """
     t0 = time.perf_counter()
     if s.backend == "clarabel":
         program = build_program(m, exclude)
@@ -89,7 +95,7 @@ def _solve(m: Mission, s: PlannerSettings, exclude=frozenset()) -> _Solved | Non
             m, s.azimuth_facets, s.elevation_facets, tuple(exclude)
         )
         build_s = time.perf_counter() - t0
-        solution = solve_qpsolvers(program, s.qp_solver)
+        solution = solve_qpsolvers(program, s.qp_solver, warm_start)
     return _Solved(m, solution, build_s) if solution.status.feasible else None
 
 
@@ -167,8 +173,28 @@ def _to_plan(found: _Solved, s: PlannerSettings, solves: int, t0: float) -> Plan
     )
 
 
-def plan(mission: Mission, settings: PlannerSettings = PlannerSettings()) -> Plan:
+def _diagnosis(m: Mission, s: PlannerSettings, diagnose: bool) -> Diagnosis:
+    if diagnose:
+        return diagnose_mission(m, s)
+    return Diagnosis((), f"mission '{m.name}' is infeasible (not diagnosed)")
+
+
+def plan(
+    mission: Mission,
+    settings: PlannerSettings = PlannerSettings(),
+    warm_start: np.ndarray | None = None,
+    diagnose: bool = True,
+) -> Plan:
     """Plan ``mission``: minimum fuel at its tf, or after the tf search it asks for.
+
+    Args:
+        mission: the problem.
+        settings: backend and solver settings.
+        warm_start: initial guess z for the QP backend (fixed tf only), in
+            the QP's layout (`Layout` without sigma: positions, then u).
+        diagnose: find out why an infeasible mission is infeasible (extra
+            solves); False raises at once with an undiagnosed `Diagnosis`
+            (in-flight replanning cannot wait for a diagnosis).
 
     Raises:
         InfeasibleMission: no plan exists; ``.diagnosis`` says why.
@@ -176,10 +202,10 @@ def plan(mission: Mission, settings: PlannerSettings = PlannerSettings()) -> Pla
     """
     t0 = time.perf_counter()
     if static_conflicts(mission):  # provable without a solver, at any tf
-        raise InfeasibleMission(diagnose_mission(mission, settings))
+        raise InfeasibleMission(_diagnosis(mission, settings, diagnose))
     probe = lambda m: _solve(m, settings)  # noqa: E731
     if mission.time_mode is TimeMode.FIXED:
-        found, solves = probe(mission), 1
+        found, solves = _solve(mission, settings, warm_start=warm_start), 1
     elif mission.time_mode is TimeMode.MIN_TIME:
         result = min_time.min_time(mission, probe, settings.tf_tolerance)
         found, solves = (result.result, result.solves) if result else (None, 0)
@@ -187,7 +213,7 @@ def plan(mission: Mission, settings: PlannerSettings = PlannerSettings()) -> Pla
         result = min_time.min_fuel(mission, probe, _fuel, settings.tf_tolerance)
         found, solves = (result.result, result.solves) if result else (None, 0)
     if found is None:
-        raise InfeasibleMission(diagnose_mission(mission, settings))
+        raise InfeasibleMission(_diagnosis(mission, settings, diagnose))
     if not isinstance(found, _Solved):
         raise PlanningError(f"internal: probe returned {type(found).__name__}")
     return _to_plan(found, settings, solves, t0)

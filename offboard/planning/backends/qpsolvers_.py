@@ -18,8 +18,13 @@ def available_solvers() -> list[str]:
     return sorted(qpsolvers.available_solvers)
 
 
-def solve_qpsolvers(p: ConeProgram, solver: str = "clarabel") -> ConeSolution:
+def solve_qpsolvers(
+    p: ConeProgram, solver: str = "clarabel", initvals: np.ndarray | None = None
+) -> ConeSolution:
     """Solve ``min 1/2 z'Pz + q'z, A_eq z = b_eq, G z <= h`` with ``solver``.
+
+    ``initvals`` is the initial guess of z (a warm start: OSQP uses it,
+    interior-point solvers ignore it).
 
     The zero-cone rows of ``p`` are the equalities, the nonnegative rows
     the inequalities. qpsolvers reports no infeasibility certificate, so a
@@ -47,7 +52,7 @@ def solve_qpsolvers(p: ConeProgram, solver: str = "clarabel") -> ConeSolution:
     t0 = time.perf_counter()
     with warnings.catch_warnings():  # the status below says what they would
         warnings.simplefilter("ignore")
-        sol = qpsolvers.solve_problem(problem, solver=solver)
+        sol = qpsolvers.solve_problem(problem, solver=solver, initvals=initvals)
     solve_s = time.perf_counter() - t0
     found = bool(sol.found) and sol.x is not None
     n = p.shape[1]

@@ -1,0 +1,316 @@
+"""Receding-horizon replanning: solve the remaining mission, keep the last good plan.
+
+Each `Replanner.replan` builds the remaining mission from the splice state
+at the switch time (`remaining_mission`, `splice_start`) and solves it as
+the same lossless-convex problem (`offboard.planning.plan`). A result is
+accepted only when it is feasible, finished within its deadline (one
+replan period by default, measured on the clock passed in: the vehicle
+clock in flight) and lossless (``lossless_gap`` within tolerance);
+otherwise it is rejected, counted by reason, and the last good plan stays.
+After ``max_failures`` rejections in a row `Replanner.failed` is set (the
+runner then holds and ends with ``Outcome.REPLAN_FAILED``).
+
+Arrival (`Arrival`): FIXED keeps the arrival time; MIN re-minimises the
+remaining time a little at every replan -- it tries the remaining time
+shortened by ``min_time_step`` (relative), then unchanged, then lengthened,
+and takes the first feasible one, so the arrival follows the minimum time
+over successive replans at no more than three solves each (a full tf
+search is ten or more solves, too slow for a 50 ms period).
+
+Grid: a replan switches in at a *node* of the current plan
+(`Replanner.switch_time`) and keeps its step, so with a fixed arrival the
+new grid is exactly the tail of the old one. A fuel-optimal plan is
+bang-bang (thrust at its floor or ceiling, switching at nodes); a grid
+shifted by a fraction of a step would move those switches and step the
+feed-forward by up to the whole thrust range (10 m/s^2 on Table 4.2) at
+a switch. On the same grid the switches stay put, and from the planned
+state the new plan *is* the old tail (principle of optimality). MIN
+arrival rescales the step by ``min_time_step`` and gives this up.
+
+Clocks: the *mission clock* (t = 0 when the mission segment began); the
+current plan starts at ``plan_t0`` on it. Pure: no I/O.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard.errors import InputError
+from offboard.mission import Mission
+from offboard.planning import InfeasibleMission, Plan, PlannerSettings, SolverFailed
+from offboard.planning import plan as solve_plan
+from offboard.replanning.remaining_mission import (
+    Remaining,
+    remaining_mission,
+    remaining_steps,
+    rescheduled,
+)
+from offboard.replanning.splice import DEFAULT_BLEND, splice_start
+
+REASONS = ("infeasible", "late", "lossy", "solver_failed", "bad_state")
+"""Why a replan is rejected."""
+
+
+class Arrival(enum.Enum):
+    """How a replan chooses the arrival time."""
+
+    FIXED = "fixed"
+    """Keep the mission's arrival time."""
+    MIN = "min"
+    """Re-minimise the remaining time at every replan."""
+
+
+@dataclass(frozen=True)
+class ReplanSettings:
+    """How to replan in flight.
+
+    Attributes:
+        rate_hz: replans per vehicle second; the period is each one's deadline.
+        arrival: FIXED or MIN (see the module docstring).
+        backend: "clarabel" (SOCP) or "qpsolvers" (QP, warm-started).
+        qp_solver: qpsolvers' solver name for the QP backend.
+        steps: unused by the replanner itself: the runner plans the mission
+            on N steps (the benchmark's N = 30, 50) and every replan keeps
+            that step on the remaining horizon.
+        blend: share of the reference-to-estimate gap closed at a switch.
+        lossless_tol: largest accepted ``lossless_gap``, m/s^2.
+        max_failures: rejections in a row that end the replanning.
+        min_horizon_s: no replan when less than this remains, s.
+        min_time_step: relative change of the remaining time tried (MIN).
+        follow_horizon_s: when following a target, the arrival is this far
+            ahead of the switch time, s.
+    """
+
+    rate_hz: float = 20.0
+    arrival: Arrival = Arrival.FIXED
+    backend: str = "clarabel"
+    qp_solver: str = "osqp"
+    steps: int | None = None
+    blend: float = DEFAULT_BLEND
+    lossless_tol: float = 1e-3
+    max_failures: int = 10
+    min_horizon_s: float = 0.4
+    min_time_step: float = 0.02
+    follow_horizon_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("rate_hz", self.rate_hz > 0 and math.isfinite(self.rate_hz), "> 0 Hz"),
+            ("steps", self.steps is None or self.steps >= 2, "None or >= 2"),
+            ("blend", 0.0 <= self.blend <= 1.0, "in [0, 1]"),
+            ("lossless_tol", self.lossless_tol > 0, "> 0 m/s^2"),
+            ("max_failures", self.max_failures >= 1, ">= 1"),
+            ("min_horizon_s", self.min_horizon_s > 0, "> 0 s"),
+            ("min_time_step", 0 < self.min_time_step < 0.5, "in (0, 0.5)"),
+            ("follow_horizon_s", self.follow_horizon_s > 0, "> 0 s"),
+        )
+        for name, ok, expected in checks:
+            if not ok:
+                raise InputError(f"replan.{name}", getattr(self, name), expected)
+
+    @property
+    def period_s(self) -> float:
+        """Time between replans, vehicle s."""
+        return 1.0 / self.rate_hz
+
+    def planner(self) -> PlannerSettings:
+        """The planner settings of the chosen backend."""
+        return PlannerSettings(backend=self.backend, qp_solver=self.qp_solver)
+
+
+@dataclass(frozen=True)
+class ReplanResult:
+    """One replan attempt.
+
+    Attributes:
+        accepted: the plan took over.
+        reason: "accepted" or one of `REASONS`.
+        switch_t: mission-clock time the plan starts at, s.
+        latency_s: clock time the attempt took, s.
+        plan: the new plan (also when rejected as late or lossy), or None.
+        remaining: the remaining mission solved, or None.
+        solves: planner calls spent.
+    """
+
+    accepted: bool
+    reason: str
+    switch_t: float
+    latency_s: float
+    plan: Plan | None
+    remaining: Remaining | None
+    solves: int
+
+
+class Replanner:
+    """Keeps the current plan of the mission segment and replans it.
+
+    Args:
+        mission: the flown mission (margins applied) on the mission clock.
+        first_plan: its plan, starting at mission time 0.
+        settings: replan settings.
+        clock: the time now, s (vehicle clock in flight); measures latency.
+    """
+
+    def __init__(
+        self,
+        mission: Mission,
+        first_plan: Plan,
+        settings: ReplanSettings,
+        clock: Callable[[], float],
+    ):
+        self.base = mission
+        self.plan = first_plan
+        self.plan_t0 = 0.0
+        self.settings = settings
+        self._planner = settings.planner()
+        self._clock = clock
+        self.accepted = 0
+        self.rejected: Counter[str] = Counter()
+        self.failures = 0
+        self.latencies_s: list[float] = []
+        self.clipped_final = 0
+        self.clipped_start = 0
+
+    @property
+    def failed(self) -> bool:
+        """``max_failures`` rejections in a row: stop and hold."""
+        return self.failures >= self.settings.max_failures
+
+    @property
+    def arrival_t(self) -> float:
+        """Arrival time of the current plan, mission clock, s."""
+        return self.plan_t0 + self.plan.tf
+
+    def reference(self, mission_t: float) -> tuple[np.ndarray, ...]:
+        """The current plan's (position, velocity, u) at mission time ``mission_t``."""
+        return self.plan.sample(mission_t - self.plan_t0)
+
+    def switch_time(self, earliest_t: float) -> float:
+        """The first node of the current plan at or after ``earliest_t``, mission s."""
+        dt = self.plan.dt
+        k = math.ceil((earliest_t - self.plan_t0) / dt - 1e-6)
+        return self.plan_t0 + max(k, 0) * dt
+
+    def active(self, switch_t: float) -> bool:
+        """Whether a replan at ``switch_t`` has enough horizon left."""
+        return self.base.tf - switch_t >= self.settings.min_horizon_s
+
+    def replan(
+        self,
+        switch_t: float,
+        est_position_world: np.ndarray,
+        est_velocity_world: np.ndarray,
+        final_position_world: np.ndarray | None = None,
+        final_velocity_world: np.ndarray | None = None,
+        arrival_t: float | None = None,
+        deadline_s: float | None = None,
+    ) -> ReplanResult:
+        """Replan from the estimate at ``switch_t`` (mission clock, s).
+
+        Args:
+            switch_t: when the new plan takes over.
+            est_position_world: the estimate predicted to ``switch_t``, m.
+            est_velocity_world: its velocity, m/s.
+            final_position_world: a new final position (a target), m.
+            final_velocity_world: a new final velocity, m/s.
+            arrival_t: a new arrival time, mission clock, s (a target).
+            deadline_s: longest accepted latency on the clock, s (default:
+                one period).
+        """
+        t0 = self._clock()
+        deadline = self.settings.period_s if deadline_s is None else deadline_s
+        ref_p, ref_v, _ = self.reference(switch_t)
+        start_p, start_v = splice_start(
+            ref_p, ref_v, est_position_world, est_velocity_world, self.settings.blend
+        )
+        base = self.base
+        if arrival_t is not None:
+            base = rescheduled(base, switch_t, arrival_t - switch_t)
+        horizon = base.tf - switch_t
+        tries = [horizon]
+        if self.settings.arrival is Arrival.MIN and arrival_t is None:
+            step = self.settings.min_time_step
+            tries = [horizon * (1 - step), horizon, horizon * (1 + step)]
+        found: Plan | None = None
+        remaining: Remaining | None = None
+        used = base
+        reason, solves = "infeasible", 0
+        steps = remaining_steps(horizon, self.plan.dt)
+        for h in tries:
+            candidate = base if h == horizon else rescheduled(base, switch_t, h)
+            try:
+                remaining = remaining_mission(
+                    candidate, switch_t, start_p, start_v, steps,
+                    final_position_world, final_velocity_world,
+                )  # fmt: skip
+                solves += 1
+                found = solve_plan(
+                    remaining.mission, self._planner,
+                    self._warm_start(switch_t, remaining.mission), diagnose=False,
+                )  # fmt: skip
+            except InfeasibleMission:
+                continue
+            except SolverFailed:
+                reason = "solver_failed"
+                break
+            except (InputError, ValueError):
+                reason = "bad_state"
+                break
+            used = candidate
+            break
+        latency = self._clock() - t0
+        self.latencies_s.append(latency)
+        if found is not None:
+            if latency > deadline:
+                reason = "late"
+            elif found.lossless_gap > self.settings.lossless_tol:
+                reason = "lossy"
+            else:
+                reason = "accepted"
+        accepted = reason == "accepted"
+        if accepted:
+            assert remaining is not None
+            self.plan, self.plan_t0, self.base = found, switch_t, used
+            self.accepted += 1
+            self.failures = 0
+            self.clipped_final += remaining.final_clipped
+            self.clipped_start += remaining.start_clipped
+        else:
+            self.rejected[reason] += 1
+            self.failures += 1
+        return ReplanResult(accepted, reason, switch_t, latency, found, remaining,
+                            solves)  # fmt: skip
+
+    def _warm_start(self, switch_t: float, m: Mission) -> np.ndarray | None:
+        """The current plan on the new grid, as the QP's initial z (r, then u)."""
+        if self._planner.backend != "qpsolvers":
+            return None
+        tau = switch_t - self.plan_t0 + np.linspace(0.0, m.tf, m.steps + 1)
+        r, _, _ = self.plan.sample(tau)
+        _, _, u = self.plan.sample(tau[:-1] + 0.5 * m.dt)
+        return np.concatenate([r.ravel(), u.ravel()])
+
+    def summary(self) -> dict[str, object]:
+        """Accepted and rejected counts, latency statistics (ms), clips."""
+        lat = np.asarray(self.latencies_s) * 1e3
+        stats: dict[str, object] = {
+            "accepted": self.accepted,
+            "rejected": {r: self.rejected.get(r, 0) for r in REASONS},
+            "attempts": len(lat),
+            "clipped_final": self.clipped_final,
+            "clipped_start": self.clipped_start,
+        }
+        if len(lat):
+            stats.update(
+                latency_median_ms=float(np.median(lat)),
+                latency_p99_ms=float(np.percentile(lat, 99)),
+                latency_max_ms=float(lat.max()),
+                deadline_misses=int(np.sum(lat > 1e3 * self.settings.period_s)),
+            )
+        return stats

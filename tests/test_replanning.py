@@ -1,0 +1,190 @@
+"""The remaining mission, the replanner's accept/reject rules and the splice."""
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import pytest
+
+from offboard.flight_plan import with_margins
+from offboard.mission import TimeMode
+from offboard.mission_file import load_mission
+from offboard.planning import plan
+from offboard.replanning import (
+    Arrival,
+    Replanner,
+    ReplanSettings,
+    remaining_mission,
+    splice_start,
+)
+from offboard.tracking import Envelope, TrackingController, TrackingGains
+
+
+@pytest.fixture(scope="module")
+def flown():
+    """Table 4.2 with the runner's margins, and its plan."""
+    m = with_margins(load_mission("table_4_2"), 0.1, math.radians(5.0))
+    return m, plan(m)
+
+
+def _replanner(m, p, **settings):
+    s = ReplanSettings(**settings)
+    return Replanner(m, p, s, time.perf_counter)
+
+
+@pytest.mark.parametrize("k", [20, 30])  # before and after the waypoint (node 25)
+def test_replan_from_the_planned_state_reproduces_the_tail(flown, k):
+    """Principle of optimality: same grid, same state -> the plan's own tail."""
+    m, p = flown
+    r = _replanner(m, p)
+    result = r.replan(p.t[k], p.position[k], p.velocity[k], deadline_s=10.0)
+    assert result.accepted, result.reason
+    assert result.remaining.mission.steps == m.steps - k
+    tail_fuel = p.dt * float(np.sum(p.sigma[k:]))
+    assert result.plan.fuel == pytest.approx(tail_fuel, rel=1e-6)
+    assert np.abs(result.plan.position - p.position[k:]).max() < 1e-3
+    assert r.plan is result.plan and r.plan_t0 == p.t[k]
+
+
+def test_min_arrival_from_the_planned_state_keeps_the_minimum_time():
+    """A minimum-time plan's tail: 2 % less time is infeasible, the same is the tail."""
+    base = with_margins(load_mission("table_4_3"), 0.1, math.radians(5.0))
+    m = dataclasses.replace(base, time_mode=TimeMode.MIN_TIME)
+    p = plan(m)
+    fixed = dataclasses.replace(m.with_tf(p.tf), time_mode=TimeMode.FIXED)
+    r = _replanner(fixed, p, arrival=Arrival.MIN)
+    k = 15
+    result = r.replan(p.t[k], p.position[k], p.velocity[k], deadline_s=10.0)
+    assert result.accepted and result.solves == 2  # shorter failed, same worked
+    assert r.arrival_t == pytest.approx(p.tf)
+    tail_fuel = p.dt * float(np.sum(p.sigma[k:]))
+    assert result.plan.fuel == pytest.approx(tail_fuel, rel=1e-6)
+    assert np.abs(result.plan.position - p.position[k:]).max() < 1e-3
+
+
+def test_min_arrival_shortens_a_slack_fixed_time():
+    """Table 4.2's 4 s has slack: a MIN replan arrives 2 % earlier."""
+    base = with_margins(load_mission("table_4_2"), 0.1, math.radians(5.0))
+    p = plan(base)
+    r = _replanner(base, p, arrival=Arrival.MIN)
+    result = r.replan(1.0, *p.sample(1.0)[:2], deadline_s=10.0)
+    assert result.accepted
+    assert r.arrival_t == pytest.approx(1.0 + 0.98 * 3.0)
+    assert r.base.waypoints[0].time == pytest.approx(1.0 + 0.98 * 1.0)  # scaled
+
+
+def test_waypoints_pass_when_they_would_fall_on_the_start(flown):
+    """With dt 0.08 s the waypoint at 2 s is node 1 from 1.9 s, node 0 from 1.97 s."""
+    m, p = flown
+    state = p.sample(1.9)[:2]
+    kept = remaining_mission(m, 1.9, *state, 27)
+    assert kept.waypoints_passed == 0
+    assert kept.mission.waypoints[0].time == pytest.approx(0.1)
+    dt = kept.mission.dt
+    assert round(kept.mission.waypoints[0].time / dt) == 1
+    passed = remaining_mission(m, 1.97, *p.sample(1.97)[:2], 26)
+    assert passed.waypoints_passed == 1 and passed.mission.waypoints == ()
+    assert passed.mission.tf == pytest.approx(4.0 - 1.97)
+
+
+def test_corridor_windows_shift_and_leave_the_start_free():
+    """Table 4.3's legs 0-2 s and 2-4 s, from 1 s and from 2.5 s."""
+    m = load_mission("table_4_3")
+    inside = np.array([-0.2, -0.7, 1.2])  # in the south leg (y <= -0.6)
+    mid = remaining_mission(m, 1.0, inside, np.array([0.0, 0.3, 0.0]), 40)
+    south, east = mid.mission.corridors
+    dt = mid.mission.dt
+    assert (south.start, south.end) == (pytest.approx(dt / 2), pytest.approx(1.0))
+    assert (east.start, east.end) == (pytest.approx(1.0), pytest.approx(3.0))
+    assert mid.corridors_passed == 0
+    path = plan(mid.mission).position
+    assert path[: round(1.0 / dt) + 1, 1].max() <= -0.6 + 1e-6  # the leg holds
+    late = remaining_mission(m, 2.5, np.array([1.0, 0.0, 1.8]), np.zeros(3), 20)
+    assert late.corridors_passed == 1
+    (east,) = late.mission.corridors
+    assert (east.start, east.end) == (pytest.approx(late.mission.dt / 2), 1.5)
+
+
+def test_start_and_final_outside_the_room_are_clipped(flown):
+    m, _ = flown
+    rem = remaining_mission(m, 1.0, np.array([0.0, 0.0, 3.01]), np.zeros(3), 30,
+                            final_position_world=np.array([9.0, 0.0, 1.0]))  # fmt: skip
+    assert rem.start_clipped and rem.final_clipped
+    assert rem.mission.start_position[2] == 3.0
+    assert rem.mission.final_position.tolist() == [2.5, 0.0, 1.0]
+
+
+def test_rejected_replans_keep_the_last_good_plan(flown):
+    """Infeasible, late and lossy are counted; max_failures in a row is a failure."""
+    m, p = flown
+    r = _replanner(m, p, max_failures=3)
+    far = np.array([2.5, 2.5, 3.0])
+    state = p.sample(3.5)[:2]
+    bad = r.replan(3.5, *state, final_position_world=far, deadline_s=10.0)
+    assert not bad.accepted and bad.reason == "infeasible"
+    assert r.plan is p and r.plan_t0 == 0.0
+    late = r.replan(1.0, *p.sample(1.0)[:2], deadline_s=0.0)
+    assert late.reason == "late" and late.plan is not None and r.plan is p
+    assert not r.failed
+    lossy = _replanner(m, p, lossless_tol=1e-15).replan(1.0, *p.sample(1.0)[:2])
+    assert lossy.reason == "lossy"
+    r.replan(3.5, *state, final_position_world=far, deadline_s=10.0)
+    assert r.failed and r.rejected["infeasible"] == 2 and r.rejected["late"] == 1
+    good = r.replan(1.0, *p.sample(1.0)[:2], deadline_s=10.0)
+    assert good.accepted and r.failures == 0
+    summary = r.summary()
+    assert summary["accepted"] == 1 and summary["attempts"] == 4
+
+
+def test_splice_start_blends():
+    p, v = splice_start(np.zeros(3), np.ones(3), np.full(3, 4.0), np.zeros(3), 0.25)
+    assert p.tolist() == [1.0, 1.0, 1.0] and v.tolist() == [0.75, 0.75, 0.75]
+    with pytest.raises(ValueError, match="blend"):
+        splice_start(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), 1.5)
+
+
+def _command(tracker_gains, limits, t, ref, est_p, est_v):
+    tracker = TrackingController(tracker_gains, Envelope.from_limits(limits))
+    pos, vel, u = ref
+    return tracker.update(t, pos, vel, u, est_p, est_v).u_world
+
+
+def test_commanded_thrust_steps_little_at_a_switch(flown):
+    """The vehicle 5 cm and 5 cm/s off the plan: the PD command before and after.
+
+    With the blend the step is the blended share of the feedback plus the
+    feed-forward difference of the replanned tail (same grid: switches at
+    nodes); starting from the estimate (blend 1) would step by the whole
+    feedback term.
+    """
+    m, p = flown
+    gains = TrackingGains()
+    lead = 0.1
+    steps = []
+    r0 = _replanner(m, p)
+    for earliest in (0.55, 1.23, 1.6, 2.2):
+        ts = r0.switch_time(earliest)  # the next node
+        assert 0 <= ts - earliest < p.dt and ts / p.dt == pytest.approx(
+            round(ts / p.dt)
+        )
+        ref_p, ref_v, _ = p.sample(ts)
+        est_p = ref_p + np.array([0.05, -0.03, 0.02])
+        est_v = ref_v + np.array([-0.05, 0.02, 0.0])
+        before = _command(gains, m.vehicle, ts, (ref_p, ref_v, p.sample(ts + lead)[2]),
+                          est_p, est_v)  # fmt: skip
+        for blend in (0.25, 1.0):
+            r = _replanner(m, p, blend=blend)
+            res = r.replan(ts, est_p, est_v, deadline_s=10.0)
+            assert res.accepted, res.reason
+            new_p, new_v, _ = r.reference(ts)
+            ff = r.reference(ts + lead)[2]
+            after = _command(gains, m.vehicle, ts, (new_p, new_v, ff), est_p, est_v)
+            steps.append((blend, float(np.linalg.norm(after - before))))
+    feedback = np.linalg.norm(
+        gains.kp * [0.05, -0.03, -0.02] + gains.kd * [-0.05, 0.02, 0]
+    )
+    blended = [s for b, s in steps if b == 0.25]
+    full = [s for b, s in steps if b == 1.0]
+    assert max(blended) < 0.25 * feedback + 0.1  # m/s^2: 1 % of g for the replan
+    assert np.mean(full) > 2 * np.mean(blended)
