@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from offboard.errors import InputError
+from offboard.obstacles import Box, Cylinder
+from offboard.obstacles import describe as describe_obstacle
 
 GRAVITY_WORLD = np.array([0.0, 0.0, -9.81])
 """Gravity in the world frame (z up), m/s^2."""
@@ -128,6 +130,8 @@ class Mission:
         final_position, final_velocity: final state, m and m/s, (3,).
         waypoints: position constraints at single nodes.
         corridors: position boxes over time windows.
+        obstacles: keep-out shapes at every time (planned by sequential
+            convex programming, `offboard.planning.scp`).
         gravity: m/s^2 in the world frame, (3,).
     """
 
@@ -142,6 +146,7 @@ class Mission:
     final_velocity: np.ndarray
     waypoints: tuple[Waypoint, ...] = ()
     corridors: tuple[Corridor, ...] = ()
+    obstacles: tuple[Box | Cylinder, ...] = ()
     time_mode: TimeMode = TimeMode.FIXED
     name: str = "mission"
     gravity: np.ndarray = field(default_factory=lambda: GRAVITY_WORLD.copy())
@@ -238,6 +243,26 @@ def validate(m: Mission) -> None:
         _check_waypoint(m, i, w)
     for i, c in enumerate(m.corridors):
         _check_corridor(m, i, c)
+    for i, o in enumerate(m.obstacles):
+        _check_obstacle(m, i, o)
+
+
+def _check_obstacle(m: Mission, i: int, o: Box | Cylinder) -> None:
+    key = f"[[obstacles]][{i}]"
+    _check(
+        m.time_mode is TimeMode.FIXED,
+        "[time].tf",
+        m.time_mode.value,
+        "a time in s (obstacles are planned at a fixed tf)",
+    )
+    for end in ("start", "final"):
+        pos = getattr(m, f"{end}_position")
+        _check(
+            float(o.signed_distance(pos)) > 0,
+            f"[{end}].position",
+            pos.tolist(),
+            f"outside {key} ({describe_obstacle(o)})",
+        )
 
 
 def _check_bounds(key: str, lower: np.ndarray, upper: np.ndarray) -> None:

@@ -10,6 +10,7 @@ The format (``docs/missions.md`` and the shipped ``offboard/missions``)::
     [final]    position, velocity
     [[waypoints]]  time, position   # "free" leaves a component open
     [[corridors]]  start, end, lower, upper
+    [[obstacles]]  kind = "box", lo, hi  |  kind = "cylinder", center, radius, z
 
 Every error names the file, the key, the value and what was expected.
 """
@@ -29,11 +30,12 @@ from offboard.mission import (
     VehicleLimits,
     Waypoint,
 )
+from offboard.obstacles import Box, Cylinder
 from offboard.shipped import find_file, shipped_names
 
 _KEYS: dict[str, set[str]] = {
     "": {"name", "description", "vehicle", "time", "room", "start", "final"}
-    | {"waypoints", "corridors"},
+    | {"waypoints", "corridors", "obstacles"},
     "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg"},
     "time": {"tf", "steps", "reference_tf"},
     "room": {"lower", "upper"},
@@ -41,6 +43,8 @@ _KEYS: dict[str, set[str]] = {
     "final": {"position", "velocity"},
     "waypoints": {"time", "position", "name"},
     "corridors": {"start", "end", "lower", "upper", "name"},
+    "box": {"kind", "lo", "hi", "name"},
+    "cylinder": {"kind", "center", "radius", "z", "name"},
 }
 _REQUIRED_SECTIONS = ("vehicle", "time", "room", "start", "final")
 
@@ -106,7 +110,46 @@ def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mis
         corridors=tuple(
             _corridor(i, c) for i, c in enumerate(_array(doc, "corridors"))
         ),
+        obstacles=obstacles_from_list(_array(doc, "obstacles")),
     )
+
+
+def obstacles_from_list(tables: list[dict[str, Any]]) -> tuple[Box | Cylinder, ...]:
+    """The ``[[obstacles]]`` tables as shapes, checking keys and values."""
+    return tuple(_obstacle(i, t) for i, t in enumerate(tables))
+
+
+def _obstacle(i: int, t: dict[str, Any]) -> Box | Cylinder:
+    where = f"[[obstacles]][{i}]"
+    kind = _required(t, where, "kind")
+    if kind not in ("box", "cylinder"):
+        raise MissionError(f"{where}.kind", kind, '"box" or "cylinder"')
+    _check_keys(kind, t, where)
+    if kind == "box":
+        lo, hi = _vector(t, where, "lo"), _vector(t, where, "hi")
+        if not all(a < b for a, b in zip(lo, hi, strict=True)):
+            raise MissionError(f"{where}.hi", hi, f"> lo = {lo} in every component")
+        return Box(lo, hi)
+    center = _required(t, where, "center")
+    if (
+        not isinstance(center, list)
+        or len(center) != 2
+        or not all(_is_finite_number(x) for x in center)
+    ):
+        raise MissionError(f"{where}.center", center, "a list of 2 numbers (x, y)")
+    radius = _number(t, where, "radius")
+    if radius <= 0:
+        raise MissionError(f"{where}.radius", radius, "a radius > 0 m")
+    z = _required(t, where, "z")
+    if not isinstance(z, list) or len(z) != 2 or not all(map(_is_finite_number, z)):
+        raise MissionError(f"{where}.z", z, "a list of 2 numbers [lo, hi] in m")
+    if not z[0] < z[1]:
+        raise MissionError(f"{where}.z", z, "lo < hi")
+    return Cylinder(center, radius, float(z[0]), float(z[1]))
+
+
+def _is_finite_number(x: object) -> bool:
+    return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
 
 
 def _vehicle(t: dict[str, Any]) -> VehicleLimits:

@@ -460,7 +460,7 @@ def test_mission_from_dict_error_has_no_source():
 
 
 def test_shipped_missions():
-    assert shipped_missions() == SHIPPED
+    assert shipped_missions() == sorted([*SHIPPED, "box_obstacle", "swap4"])
 
 
 @pytest.mark.parametrize("name", SHIPPED)

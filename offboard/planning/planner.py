@@ -201,6 +201,10 @@ def plan(
         SolverFailed: the solver stopped without an answer.
     """
     t0 = time.perf_counter()
+    if mission.obstacles:  # keep-outs are non-convex: sequential convex programming
+        from offboard.planning import scp
+
+        return scp.plan(mission, settings)
     if static_conflicts(mission):  # provable without a solver, at any tf
         raise InfeasibleMission(_diagnosis(mission, settings, diagnose))
     probe = lambda m: _solve(m, settings)  # noqa: E731

@@ -1,0 +1,534 @@
+"""Sequential convex programming (SCP) for keep-out obstacles and vehicle pairs.
+
+Keep-out constraints are non-convex. Each SCP iteration linearises them
+about the last trajectory into half-spaces (`offboard.planning.keepout`)
+and solves the same lossless-convex SOCP as `plan` (the blocks of
+`build_program`, one copy per vehicle when several are planned together)
+with the half-spaces as extra nonnegative rows ("keepout", "separation")
+and a trust region.
+
+- Initial guess: each vehicle's plan without keep-outs. Where two guesses
+  come closer than the separation (a symmetric swap makes them meet in
+  the middle), both are nudged to the right of their direction of travel
+  by ``nudge * separation * sin(pi t / tf)``, so every pair has a side.
+  A chord that cuts into an obstacle gets the least-push direction, ties
+  to the right (see `keepout`).
+- Trust region: ``|r_k - r_k,ref| <= trust_radius_m`` per axis at every
+  interior node (a box, so it stays a linear row). The half-spaces are
+  conservative for any reference, so the region is not needed for
+  validity; it bounds how far one linearisation moves the path. A
+  subproblem that is infeasible inside it is retried with the radius
+  doubled, up to ``max_trust_radius_m``.
+- Convergence: the largest position change of an iterate is at most
+  ``position_tol_m`` and the fuel changes by at most ``fuel_tol_rel``
+  (relative), and the continuous-time checks pass. Once an iterate is
+  feasible, each next subproblem contains it (the half-spaces are tangent
+  at the reference's nearest points), so the fuel never increases.
+- Margins: obstacles are inflated by ``obstacle_margin_m`` and the
+  separation by ``separation_margin_m``, plus the ZOH bulge of each
+  interval (`keepout`). If a converged plan still fails the
+  continuous-time check, the margin grows by the shortfall plus 5 mm and
+  the iterations go on.
+- Every iterate's losslessness (max sigma - |u|) is recorded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from offboard.mission import Mission
+from offboard.planning import checks
+from offboard.planning.backends.clarabel_ import solve_clarabel
+from offboard.planning.diagnosis import Diagnosis
+from offboard.planning.errors import InfeasibleMission
+from offboard.planning.formulation import (
+    Layout,
+    build_program,
+    velocities_from_positions,
+)
+from offboard.planning.keepout import (
+    Halfspaces,
+    Trajectory,
+    clearance,
+    min_separation,
+    obstacle_rows,
+    pair_rows,
+    right_of,
+)
+from offboard.planning.plan import Plan, SolveStats
+from offboard.planning.program import BlockSpan, Cone, ConeProgram
+
+
+@dataclass(frozen=True)
+class ScpSettings:
+    """How the SCP iterates (see the module docstring).
+
+    Attributes:
+        max_iterations: SCP iterations at most (convex solves).
+        trust_radius_m: per-axis trust region about the reference, m.
+        max_trust_radius_m: largest radius tried on an infeasible step, m.
+        position_tol_m: convergence: largest position change, m.
+        fuel_tol_rel: convergence: relative fuel change.
+        obstacle_margin_m: obstacle inflation in the constraints, m.
+        separation_margin_m: added to the required separation, m.
+        nudge: lateral nudge of coinciding initial guesses, in units of
+            the separation.
+    """
+
+    max_iterations: int = 40
+    trust_radius_m: float = 0.5
+    max_trust_radius_m: float = 4.0
+    position_tol_m: float = 2e-3
+    fuel_tol_rel: float = 1e-4
+    obstacle_margin_m: float = 0.01
+    separation_margin_m: float = 0.01
+    nudge: float = 0.5
+
+
+@dataclass(frozen=True)
+class ScpStats(SolveStats):
+    """`SolveStats` of an SCP plan, with the SCP's own facts.
+
+    ``iterations`` is the solver iterations of the last convex solve,
+    ``solves`` all convex solves (initial guesses included), ``build_s``
+    and ``solve_s`` are summed over the SCP iterations.
+
+    Attributes:
+        scp_iterations: SCP iterations (convex subproblems solved).
+        converged: the convergence test passed (else the iteration limit).
+        worst_clearance_m: smallest obstacle clearance in continuous time
+            (sampled, `keepout.clearance`), m; inf without obstacles.
+        clearance_resolution_m: the sampled clearance is exact to this, m.
+        min_separation_m: smallest distance to another vehicle in
+            continuous time, m; inf when planned alone.
+        lossless_gaps: max (sigma - |u|) of every iterate, m/s^2.
+        fuel_history: fuel of every iterate, m/s.
+        margin_m: obstacle margin in force at the end, m.
+    """
+
+    scp_iterations: int = 0
+    converged: bool = False
+    worst_clearance_m: float = math.inf
+    clearance_resolution_m: float = 0.0
+    min_separation_m: float = math.inf
+    lossless_gaps: tuple[float, ...] = ()
+    fuel_history: tuple[float, ...] = ()
+    margin_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class ScpResult:
+    """Trajectories of the planned vehicles and how the SCP went."""
+
+    trajectories: tuple[Trajectory, ...]
+    sigmas: tuple[np.ndarray, ...]
+    fuels: tuple[float, ...]
+    iterations: int
+    converged: bool
+    lossless_gaps: tuple[float, ...]
+    fuel_history: tuple[float, ...]
+    worst_clearance_m: float
+    clearance_resolution_m: float
+    min_separation_m: float
+    margin_m: float
+    solves: int
+    solver_iterations: int
+    build_s: float
+    solve_s: float
+
+
+def trajectory_of(p: Plan) -> Trajectory:
+    """The `Trajectory` of a plan."""
+    return Trajectory(p.position, p.velocity, p.accel)
+
+
+def initial_guesses(
+    missions: list[Mission], fixed: list[Trajectory], separation: float, nudge: float,
+) -> tuple[list[Trajectory], int]:  # fmt: skip
+    """Plans without keep-outs, nudged apart where they meet (module docstring).
+
+    Returns the guesses and the convex solves spent.
+    """
+    from offboard.planning.planner import PlannerSettings, plan
+
+    guesses = [
+        trajectory_of(plan(dataclasses.replace(m, obstacles=()), PlannerSettings()))
+        for m in missions
+    ]
+    if not separation:
+        return guesses, len(missions)
+    everyone = guesses + fixed
+    close = set()
+    for i in range(len(guesses)):
+        for j in range(len(everyone)):
+            if i != j:
+                gap = np.linalg.norm(
+                    everyone[i].position - everyone[j].position, axis=1
+                )
+                if np.min(gap) < separation:
+                    close.add(i)
+    nudged = []
+    for i, (m, g) in enumerate(zip(missions, guesses, strict=True)):
+        if i not in close:
+            nudged.append(g)
+            continue
+        t = np.linspace(0.0, 1.0, m.steps + 1)
+        right = right_of(m.final_position - m.start_position)[0]
+        bump = nudge * separation * np.sin(np.pi * t)[:, None] * right
+        nudged.append(dataclasses.replace(g, position=g.position + bump))
+    return nudged, len(missions)
+
+
+class _Stack:
+    """The SOCPs of M vehicles side by side, ready for extra rows.
+
+    Rows are reordered so all zero-cone rows come first, then the
+    nonnegative rows (the extra half-spaces and trust region at their
+    end), then the second-order cones, as Clarabel wants.
+    """
+
+    def __init__(self, missions: list[Mission]):
+        self.missions = missions
+        self.programs = [build_program(m) for m in missions]
+        self.width = self.programs[0].shape[1]
+        self.offsets = [i * self.width for i in range(len(missions))]
+        n = self.width * len(missions)
+        self.q = np.concatenate([p.q for p in self.programs])
+        parts = {"zero": [], "nonneg": [], "soc": []}
+        for p in self.programs:
+            z, nn = p.n_zero, p.n_zero + p.n_nonneg
+            for key, rows in (("zero", slice(0, z)), ("nonneg", slice(z, nn))):
+                parts[key].append((p.A[rows], p.b[rows]))
+            parts["soc"].append((p.A[nn:], p.b[nn:]))
+        self.sections = {
+            key: (
+                sp.block_diag([a for a, _ in v], format="csr")
+                if sum(a.shape[0] for a, _ in v)
+                else sp.csr_matrix((0, n)),
+                np.concatenate([b for _, b in v]),
+            )
+            for key, v in parts.items()
+        }
+        self.soc_dims = tuple(d for p in self.programs for d in p.soc_dims)
+
+    def position_cols(self, vehicle: int, nodes: np.ndarray) -> np.ndarray:
+        """Columns (K, 3) of r at ``nodes`` of ``vehicle``."""
+        return self.offsets[vehicle] + 3 * nodes[:, None] + np.arange(3)[None, :]
+
+    def _halfspace_rows(self, h: Halfspaces) -> tuple[sp.csr_matrix, np.ndarray]:
+        n = self.width * len(self.missions)
+        rows, cols, vals = [], [], []
+        k = np.arange(h.size)
+        for v in range(len(self.missions)):
+            mine = h.vehicle == v
+            if np.any(mine):
+                c = self.position_cols(v, h.node[mine])
+                rows.append(np.repeat(k[mine], 3))
+                cols.append(c.ravel())
+                vals.append(-h.normal[mine].ravel())
+            theirs = h.other == v
+            if np.any(theirs):
+                c = self.position_cols(v, h.node[theirs])
+                rows.append(np.repeat(k[theirs], 3))
+                cols.append(c.ravel())
+                vals.append(h.normal[theirs].ravel())
+        if not rows:
+            return sp.csr_matrix((0, n)), np.zeros(0)
+        a = sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(h.size, n),
+        )
+        return a, -h.offset
+
+    def _trust_rows(self, refs: list[Trajectory], radius: float):
+        n = self.width * len(self.missions)
+        steps = self.missions[0].steps
+        nodes = np.arange(1, steps)
+        cols = np.concatenate(
+            [self.position_cols(v, nodes).ravel() for v in range(len(refs))]
+        )
+        ref = np.concatenate([r.position[1:-1].ravel() for r in refs])
+        m = len(cols)
+        eye = sp.csr_matrix((np.ones(m), (np.arange(m), cols)), shape=(m, n))
+        return sp.vstack([eye, -eye]), np.concatenate([ref + radius, radius - ref])
+
+    def program(
+        self, keepout: Halfspaces, separation: Halfspaces, refs, radius: float
+    ) -> ConeProgram:
+        """The stacked SOCP with these half-spaces and trust region."""
+        (az, bz), (an, bn), (asoc, bsoc) = (
+            self.sections[k] for k in ("zero", "nonneg", "soc")
+        )
+        ak, bk = self._halfspace_rows(keepout)
+        asep, bsep = self._halfspace_rows(separation)
+        at, bt = self._trust_rows(refs, radius)
+        blocks = [(az, bz), (an, bn), (ak, bk), (asep, bsep), (at, bt), (asoc, bsoc)]
+        a = sp.vstack([x for x, _ in blocks], format="csc")
+        b = np.concatenate([y for _, y in blocks])
+        starts = np.cumsum([0] + [x.shape[0] for x, _ in blocks])
+        names = ["base_zero", "base_nonneg", "keepout", "separation", "trust_region"]
+        cones = [Cone.ZERO] + [Cone.NONNEG] * 4
+        spans = tuple(
+            BlockSpan(nm, cn, int(starts[i]), int(starts[i + 1]), np.zeros(0, int), nm)
+            for i, (nm, cn) in enumerate(zip(names, cones, strict=True))
+        ) + (BlockSpan("base_soc", Cone.SOC, int(starts[5]), int(starts[6]),
+                       np.zeros(0, int), "base_soc", 4),)  # fmt: skip
+        return ConeProgram(
+            P=None, q=self.q, A=a, b=b, n_zero=az.shape[0],
+            n_nonneg=int(starts[5] - starts[1]), soc_dims=self.soc_dims, spans=spans,
+        )  # fmt: skip
+
+    def split(self, z: np.ndarray) -> list[tuple[Trajectory, np.ndarray]]:
+        """Each vehicle's (trajectory, sigma) from the stacked solution."""
+        out = []
+        for m, off in zip(self.missions, self.offsets, strict=True):
+            r, u, sigma = Layout(m.steps).split(z[off : off + self.width])
+            v = velocities_from_positions(m, r, u)
+            out.append((Trajectory(r.copy(), v, u.copy()), sigma.copy()))
+        return out
+
+
+def keepout_halfspaces(
+    missions: list[Mission],
+    refs: list[Trajectory],
+    fixed: list[Trajectory],
+    separation: float,
+    margins: tuple[float, float],
+    reach: float,
+) -> tuple[Halfspaces, Halfspaces]:
+    """The obstacle and separation half-spaces of one SCP iteration."""
+    m0 = missions[0]
+    dt, g = m0.dt, m0.gravity
+    obstacle_margin, separation_margin = margins
+    keep = Halfspaces.concat(
+        [
+            obstacle_rows(
+                i,
+                refs[i],
+                m.obstacles,
+                g,
+                dt,
+                obstacle_margin,
+                reach,
+                (m.room_lower, m.room_upper),
+            )
+            for i, m in enumerate(missions)
+        ]
+    )
+    if not separation:
+        return keep, Halfspaces.empty()
+    d = separation + separation_margin
+    pairs = []
+    starts = [m.start_position for m in missions]
+    for i in range(len(refs)):
+        for j in range(i + 1, len(refs)):
+            tie = starts[i] - starts[j]
+            pairs.append(
+                pair_rows(i, j, refs[i], refs[j], False, d, dt, 2 * reach, tie)
+            )
+        for f in fixed:
+            tie = starts[i] - f.position[0]
+            pairs.append(pair_rows(i, -1, refs[i], f, True, d, dt, reach, tie))
+    return keep, Halfspaces.concat(pairs)
+
+
+def _checks(missions, trajs, fixed, separation):
+    """(worst clearance, resolution, worst separation or inf) in continuous time."""
+    m0 = missions[0]
+    worst, resolution = math.inf, 0.0
+    for m, t in zip(missions, trajs, strict=True):
+        c = clearance(t, m.obstacles, m0.gravity, m0.dt)
+        worst, resolution = min(worst, c.clearance_m), max(resolution, c.resolution_m)
+    sep = math.inf
+    if separation:
+        sep = min_separation(list(trajs) + list(fixed), m0.dt)[0]
+    return worst, resolution, sep
+
+
+def _infeasible(
+    missions: list[Mission], iteration: int, radius: float
+) -> InfeasibleMission:
+    names = ", ".join(f"'{m.name}'" for m in missions)
+    return InfeasibleMission(
+        Diagnosis(
+            ("keepout",),
+            f"SCP iteration {iteration} for {names}: no trajectory clears the "
+            f"obstacles and the other vehicles even with a trust region of "
+            f"{radius:g} m; the keep-outs may block every way through (try a "
+            "longer tf, a smaller separation or move the obstacles).",
+        )
+    )
+
+
+def run_scp(
+    missions: list[Mission],
+    fixed: list[Trajectory] = (),
+    separation: float = 0.0,
+    s: ScpSettings = ScpSettings(),
+) -> ScpResult:
+    """SCP over the vehicles of ``missions`` (one shared time grid).
+
+    Args:
+        missions: the vehicles planned together (one SOCP per iteration).
+        fixed: trajectories of vehicles planned before (kept off, not moved).
+        separation: required distance between any two vehicles, m (0: none).
+        s: iteration settings.
+
+    Raises:
+        InfeasibleMission: a mission without keep-outs is infeasible, or an
+            SCP subproblem is infeasible at the largest trust region, or the
+            iteration limit ends with a plan that fails the checks.
+    """
+    fixed = list(fixed)
+    refs, solves = initial_guesses(missions, fixed, separation, s.nudge)
+    stack = _Stack(missions)
+    radius, margins = s.trust_radius_m, (s.obstacle_margin_m, s.separation_margin_m)
+    gaps, fuels = [], []
+    build_s = solve_s = 0.0
+    prev_fuel, converged, it, last = None, False, 0, None
+    checked = (math.inf, 0.0, math.inf)
+    while it < s.max_iterations:
+        it += 1
+        t0 = time.perf_counter()
+        keep, sep = keepout_halfspaces(
+            missions, refs, fixed, separation, margins, radius * math.sqrt(3)
+        )
+        program = stack.program(keep, sep, refs, radius)
+        build_s += time.perf_counter() - t0
+        sol = solve_clarabel(program)
+        solves += 1
+        solve_s += sol.solve_s
+        if not sol.status.feasible:
+            if radius >= s.max_trust_radius_m:
+                raise _infeasible(missions, it, radius)
+            radius = min(2 * radius, s.max_trust_radius_m)
+            continue
+        parts = stack.split(sol.z)
+        trajs = [p for p, _ in parts]
+        sigmas = [sg for _, sg in parts]
+        fuel = float(
+            sum(m.dt * np.sum(sg) for m, sg in zip(missions, sigmas, strict=True))
+        )
+        gaps.append(max(checks.lossless_gap(t.accel, sg) for t, sg in parts))
+        fuels.append(fuel)
+        step = max(
+            float(np.max(np.abs(t.position - r.position)))
+            for t, r in zip(trajs, refs, strict=True)
+        )
+        small = (
+            prev_fuel is not None
+            and step <= s.position_tol_m
+            and abs(fuel - prev_fuel) <= s.fuel_tol_rel * abs(fuel)
+        )
+        refs, prev_fuel, last = trajs, fuel, (trajs, sigmas, sol)
+        radius = s.trust_radius_m
+        if small:
+            checked = _checks(missions, trajs, fixed, separation)
+            short_obstacle = -checked[0] if checked[0] < 0 else 0.0
+            short_sep = separation - checked[2] if checked[2] < separation else 0.0
+            if short_obstacle == 0 and short_sep == 0:
+                converged = True
+                break
+            margins = (margins[0] + short_obstacle + 0.005 * (short_obstacle > 0),
+                       margins[1] + short_sep + 0.005 * (short_sep > 0))  # fmt: skip
+    if last is None:
+        raise _infeasible(missions, it, radius)
+    trajs, sigmas, sol = last
+    if not converged:
+        checked = _checks(missions, trajs, fixed, separation)
+        if checked[0] < 0 or checked[2] < separation:
+            raise InfeasibleMission(
+                Diagnosis(
+                    ("keepout",),
+                    f"SCP did not converge in {s.max_iterations} iterations and its "
+                    f"last iterate has clearance {checked[0]:.3f} m and separation "
+                    f"{checked[2]:.3f} m; try a longer tf or more iterations.",
+                )
+            )
+    return ScpResult(
+        trajectories=tuple(trajs),
+        sigmas=tuple(sigmas),
+        fuels=tuple(
+            float(m.dt * np.sum(sg)) for m, sg in zip(missions, sigmas, strict=True)
+        ),
+        iterations=it,
+        converged=converged,
+        lossless_gaps=tuple(gaps),
+        fuel_history=tuple(fuels),
+        worst_clearance_m=checked[0],
+        clearance_resolution_m=checked[1],
+        min_separation_m=checked[2],
+        margin_m=margins[0],
+        solves=solves,
+        solver_iterations=sol.iterations,
+        build_s=build_s,
+        solve_s=solve_s,
+    )
+
+
+def to_plan(
+    m: Mission, traj: Trajectory, sigma: np.ndarray, r: ScpResult, t0: float
+) -> Plan:
+    """The ordinary `Plan` of one vehicle of an SCP result."""
+    t = np.linspace(0.0, m.tf, m.steps + 1)
+    return Plan(
+        t=t,
+        position=traj.position.copy(),
+        velocity=traj.velocity.copy(),
+        accel=traj.accel.copy(),
+        sigma=sigma.copy(),
+        fuel=float(m.dt * np.sum(sigma)),
+        tf=m.tf,
+        status="optimal",
+        lossless_gap=checks.lossless_gap(traj.accel, sigma),
+        intersample=checks.intersample_check(
+            m, t, traj.position, traj.velocity, traj.accel
+        ),
+        stats=ScpStats(
+            backend="clarabel",
+            solver_status="Solved",
+            build_s=r.build_s,
+            solve_s=r.solve_s,
+            iterations=r.solver_iterations,
+            solves=r.solves,
+            total_s=time.perf_counter() - t0,
+            scp_iterations=r.iterations,
+            converged=r.converged,
+            worst_clearance_m=r.worst_clearance_m,
+            clearance_resolution_m=r.clearance_resolution_m,
+            min_separation_m=r.min_separation_m,
+            lossless_gaps=r.lossless_gaps,
+            fuel_history=r.fuel_history,
+            margin_m=r.margin_m,
+        ),
+        gravity=m.gravity.copy(),
+        mission=m.name,
+    )
+
+
+def plan(mission: Mission, settings=None, scp: ScpSettings = ScpSettings()) -> Plan:
+    """Plan a mission with obstacles by SCP (`offboard.planning.plan` calls this).
+
+    Args:
+        mission: a mission at a fixed tf; its ``obstacles`` are kept out.
+        settings: `PlannerSettings`; only the clarabel backend plans obstacles.
+        scp: iteration settings.
+
+    Raises:
+        InfeasibleMission: see `run_scp`.
+        ValueError: a backend other than clarabel.
+    """
+    if settings is not None and settings.backend != "clarabel":
+        raise ValueError(
+            f"backend = {settings.backend!r}: missions with obstacles are planned "
+            "with the clarabel backend only"
+        )
+    t0 = time.perf_counter()
+    r = run_scp([mission], s=scp)
+    return to_plan(mission, r.trajectories[0], r.sigmas[0], r, t0)
