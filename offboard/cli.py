@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from offboard.attitude import YawMode
+from offboard.errors import InputError
 from offboard.mission import Mission, MissionError, TimeMode
 from offboard.mission_file import load_mission, shipped_missions
 from offboard.outcome import Outcome
@@ -36,6 +37,7 @@ from offboard.planning import (
     SolverFailed,
     plan,
 )
+from offboard.replanning.replanner import Arrival, ReplanSettings
 from offboard.runner import FlyConfig, Runner
 from offboard.thrust_map import thrust_map_names
 from protocol.errors import ProtocolError
@@ -94,6 +96,67 @@ def _fly_parser(sub) -> None:
     f.add_argument("--json", action="store_true", help="print the summary as JSON")
     f.add_argument("--record", type=Path, help="write a Rerun recording (.rrd)")
     f.add_argument("--viewer", help="also stream live to a Rerun viewer at this URL")
+    _replan_flags(f)
+
+
+def _replan_flags(f) -> None:
+    """``--replan`` and friends (`offboard.replanning`)."""
+    f.add_argument(
+        "--replan",
+        type=float,
+        nargs="?",
+        const=20.0,
+        metavar="HZ",
+        help="replan the mission in flight (default off; 20 Hz alone)",
+    )
+    f.add_argument(
+        "--replan-backend",
+        choices=("clarabel", "qpsolvers"),
+        default="clarabel",
+        help="solver of the replans",
+    )
+    f.add_argument(
+        "--replan-qp-solver",
+        default="osqp",
+        help="qpsolvers solver of the QP backend (warm-started)",
+    )
+    f.add_argument(
+        "--arrival",
+        choices=[a.value for a in Arrival],
+        default="fixed",
+        help="keep the arrival time or re-minimise it",
+    )
+    f.add_argument(
+        "--replan-failures",
+        type=int,
+        default=10,
+        help="rejections in a row before holding (REPLAN_FAILED)",
+    )
+    f.add_argument(
+        "--target-sysid",
+        type=int,
+        help="follow FOLLOW_TARGET from this system (needs --replan)",
+    )
+    f.add_argument(
+        "--target-offset",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="m, world, added to the target",
+    )
+
+
+def _replan_settings(args: argparse.Namespace) -> ReplanSettings | None:
+    if args.replan is None:
+        if args.target_sysid is not None:
+            raise InputError("--target-sysid", args.target_sysid, "with --replan")
+        return None
+    return ReplanSettings(
+        rate_hz=args.replan, arrival=Arrival(args.arrival),
+        backend=args.replan_backend, qp_solver=args.replan_qp_solver,
+        max_failures=args.replan_failures,
+    )  # fmt: skip
 
 
 def run_fly(args: argparse.Namespace) -> int:
@@ -106,6 +169,10 @@ def run_fly(args: argparse.Namespace) -> int:
     )  # fmt: skip
     stop = threading.Event()
     try:
+        config = dataclasses.replace(
+            config, replan=_replan_settings(args), target_sysid=args.target_sysid,
+            target_offset=tuple(args.target_offset),
+        )  # fmt: skip
         runner = Runner(config, stop, lambda text: print(text, file=sys.stderr))
     except (MissionError, ValueError, OSError, ProtocolError) as exc:
         _error(args, "bad_input", str(exc))

@@ -78,6 +78,7 @@ class FlightLog:
     fuel_used: float = 0.0
     fuel_planned: float = math.nan
     final_error_m: float = math.nan
+    arrival_error_m: float = math.nan
     armed_t: float | None = None
     disarmed_t: float | None = None
     reason: str = ""
@@ -100,6 +101,7 @@ class FlightLog:
             "flight_rms_m": self.flight_error.rms,
             "flight_max_m": self.flight_error.max,
             "final_error_m": self.final_error_m,
+            "arrival_error_m": self.arrival_error_m,
             "fuel_used": self.fuel_used,
             "fuel_planned": self.fuel_planned,
             "segments": list(self.segments),

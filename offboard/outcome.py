@@ -30,6 +30,9 @@ class Outcome(enum.Enum):
     """The vehicle left OFFBOARD (its failsafe, or a pilot) during the flight."""
     TRACKING_DIVERGED = "tracking_diverged"
     """The position error against the plan exceeded the limit."""
+    REPLAN_FAILED = "replan_failed"
+    """In-flight replanning was rejected too often in a row (``--replan``): the
+    runner held where the vehicle was, landed and disarmed."""
     DISARM_FAILED = "disarm_failed"
     """Landed, but the vehicle did not disarm within the deadline."""
 

@@ -104,6 +104,7 @@ from numpy.typing import ArrayLike
 
 from offboard.flight_plan import FlightPlan, Segment
 from offboard.mission import Mission
+from offboard.planning import Plan
 from protocol.frames import q_world_flu_from_q_ned_frd
 from protocol.quaternion import euler_zyx_from_q
 
@@ -169,6 +170,15 @@ def planned_series(quantity: str, axis: str, index: int = 0) -> str:
 def sigma_series(index: int = 0) -> str:
     """Entity of the ``index``-th plan's thrust slack sigma."""
     return f"/series/thrust/sigma{_suffix(index)}"
+
+
+REPLANS_PATH = "/world/plan/replans"
+"""Entity of the newest accepted in-flight replan's 3D path (temporal)."""
+
+
+def replan_series(quantity: str, axis: str) -> str:
+    """Entity of the accepted replans' per-axis series (each over its own nodes)."""
+    return f"/series/{quantity}/{axis}/replans"
 
 
 def segments_document(index: int = 0) -> str:
@@ -485,6 +495,7 @@ class FlightRecorder:
         self.path = None if path is None else Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self._ticks: list[_Tick] = []
+        self._replans: list[tuple[float, Plan, float]] = []
         self._buffer_lock = threading.Lock()
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
@@ -681,6 +692,35 @@ class FlightRecorder:
         with self._buffer_lock:
             self._ticks.append(tick)
 
+    def log_replan(self, t: float, plan: Plan, start_t: float) -> None:
+        """An accepted in-flight replan; buffered and sent with the ticks.
+
+        The 3D path goes to `REPLANS_PATH` at ``t`` (the viewer shows the
+        plan in force at any time), its position, velocity and u series to
+        `replan_series` at its own node stamps (later replans overwrite the
+        overlap, so the series show how the plan evolved).
+
+        Args:
+            t: vehicle time the replan was accepted, s.
+            plan: the plan of the rest of the mission (world frame, SI).
+            start_t: vehicle time of the plan's t = 0, s.
+        """
+        if self._closed:
+            return
+        with self._buffer_lock:
+            self._replans.append((t, plan, start_t))
+
+    def _send_replan(self, t: float, plan: Plan, start_t: float) -> None:
+        self._rec.set_time(TIMELINE, duration=np.timedelta64(int(time_ns(t)), "ns"))
+        self._rec.log(
+            REPLANS_PATH, rr.LineStrips3D([plan.position], colors=[ORANGE], radii=0.006)
+        )
+        ns = time_ns(start_t + plan.t)
+        for i, a in enumerate(AXES):
+            self._scalars(replan_series("position", a), ns, plan.position[:, i])
+            self._scalars(replan_series("velocity", a), ns, plan.velocity[:, i])
+            self._scalars(replan_series("u", a), ns[:-1], plan.accel[:, i])
+
     def log_outcome(self, summary: Mapping[str, object]) -> None:
         """The flight summary (JSON) at ``/metadata/outcome``; sent at once."""
         if self._rec is None or self._closed:
@@ -697,9 +737,12 @@ class FlightRecorder:
             return
         with self._buffer_lock:
             ticks, self._ticks = self._ticks, []
+            replans, self._replans = self._replans, []
         with self._send_lock:
             if ticks:
                 self._send_ticks(ticks)
+            for replan in replans:
+                self._send_replan(*replan)
             self._flush()
 
     def close(self) -> None:

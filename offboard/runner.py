@@ -46,6 +46,9 @@ from offboard.recording import FlightRecorder
 from offboard.start_gate import hold_at_start
 from offboard.swarm_member import SwarmMember
 from offboard.rejections import Rejections
+from offboard.replanning.in_flight import FlightReplanning
+from offboard.replanning.replanner import ReplanSettings
+from offboard.target import TargetSource
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
 from protocol.codec import Codec
@@ -90,6 +93,9 @@ class FlyConfig:
     stale_limit_s: float = 0.5
     tracking_limit_m: float = 0.5
     start_tolerance_m: float = 0.3
+    replan: ReplanSettings | None = None  # None: no in-flight replanning
+    target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.target)
+    target_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, world
 
 
 class FlightEnded(Exception):
@@ -141,6 +147,11 @@ class Runner:
         self._in_flight = False
         self._landing = False
         self._next_progress = 0.0
+        self._flown: Mission | None = None
+        self.replanning: FlightReplanning | None = None
+        self.target = (
+            None if config.target_sysid is None else TargetSource(config.target_sysid)
+        )
 
     # ---- the session ------------------------------------------------------
 
@@ -162,6 +173,8 @@ class Runner:
             if self._tlog is not None:
                 self._tlog.close()
         summary = self.log.summary(outcome)
+        if self.replanning is not None:
+            summary["replan"] = self.replanning.summary()
         summary["rejected"] = self._rejected()
         if self.recorder is not None:
             self.recorder.log_outcome(summary)
@@ -220,6 +233,7 @@ class Runner:
             self.flight = hold_at_start(self.flight, self.mission.start_position)
         self.log.fuel_planned = mission_plan.fuel
         self.log.segments = [s.name for s in self.flight.segments]
+        self._start_replanning(mission_plan)
         if self.recorder is not None:
             self.recorder.log_mission(self.mission, self._mission_text(), {
                 "profile": self.config.profile,
@@ -238,10 +252,39 @@ class Runner:
         flown = with_margins(
             self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg)
         )
+        self._flown = flown
         try:
             return plan(flown)
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+
+    def _start_replanning(self, mission_plan) -> None:
+        """Set up in-flight replanning (`offboard.replanning.in_flight`)."""
+        c = self.config
+        if c.replan is None or self._flown is None or self.flight is None:
+            return
+        self.replanning = FlightReplanning(
+            self.mission, self._flown, mission_plan, self.flight, c.replan,
+            self.state.clock.now, self.target, np.asarray(c.target_offset),
+            c.hold_s,
+        )  # fmt: skip
+
+    def _replan(self, t: float, period: float) -> None:
+        """After a tick's setpoint went out: replan if due, take the new flight."""
+        assert self.replanning is not None and self.flight is not None
+        if not self._in_flight or self._landing:
+            return
+        ft = t - self._flight_t0
+        new = self.replanning.step(ft, t, self.observer.estimate, self.flight, period)
+        if new is None:
+            return
+        self.flight = new
+        last = self.replanning.results[-1] if self.replanning.results else None
+        if self.recorder is not None and last is not None and last.accepted:
+            start_t = self._flight_t0 + self.replanning.mission_start_ft
+            self.recorder.log_replan(t, last.plan, start_t + last.switch_t)
+        if self.replanning.failed:
+            self.progress(f"t={ft:6.2f} s replanning failed: holding")
 
     def _estimate_ready(self, t: float) -> bool:
         est = self.observer.estimate(t) if self.observer.initialized else None
@@ -279,6 +322,8 @@ class Runner:
         assert self.flight is not None
         self._in_flight = True
         self._flight_t0 = self._now()
+        if self.replanning is not None:
+            self.replanning.flight_t0 = self._flight_t0
         if self.recorder is not None:
             self.recorder.log_flight_plan(self.flight, self._flight_t0)
         limit = self.flight.duration + 30.0  # a Ctrl-C landing may add time
@@ -298,6 +343,9 @@ class Runner:
         self.log.disarmed_t = self._now()
         if self.stop.is_set():
             raise FlightEnded(Outcome.INTERRUPTED, "landed and disarmed after Ctrl-C")
+        if self.replanning is not None and self.replanning.failed:
+            why = "replanning failed: held, landed and disarmed"
+            raise FlightEnded(Outcome.REPLAN_FAILED, why)
 
     def _abandon(self) -> None:
         """After a fault: no more setpoints; one NAV_LAND so the vehicle lands."""
@@ -346,6 +394,8 @@ class Runner:
                 cost = time.perf_counter() - wall0
                 self.log.loop.add(scheduled, t_now, cost, period)
             self._heartbeat(t_now)
+            if setpoint is not None and self.replanning is not None:
+                self._replan(t_now, period)
 
     def _flight_setpoint(self, t: float) -> Setpoint:
         assert self.flight is not None
@@ -420,6 +470,8 @@ class Runner:
             self.log.fuel_used += (
                 float(np.linalg.norm(sp.u_world)) / self.config.rate_hz
             )
+        if ref.segment == "hold" and math.isnan(self.log.arrival_error_m):
+            self.log.arrival_error_m = error  # at the mission's end
         if ref.segment == "hold":
             self.log.final_error_m = float(
                 np.linalg.norm(est.position_world - self.mission.final_position)
@@ -450,6 +502,8 @@ class Runner:
         wall = time.monotonic()
         for rx in self.link.recv(max(0.0, timeout_s)):
             self.state.accept(rx, wall)
+            if self.target is not None and self.state.clock.synced:
+                self.target.accept(rx, self.state.clock.now())
         self.rejections.follow("decode:", self.link.codec.rejected)
 
     def _ingest_fixes(self) -> None:
