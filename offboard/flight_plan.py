@@ -15,6 +15,7 @@ began); after the last segment it holds the landing point with u = -g.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,16 +118,24 @@ class FlightPlan:
         return Reference(pos, vel, u, s.name)
 
 
-def with_margins(mission: Mission, thrust_margin: float, tilt_margin: float) -> Mission:
-    """``mission`` with its thrust range narrowed and its tilt cone shrunk.
+def with_margins(
+    mission: Mission,
+    thrust_margin: float,
+    tilt_margin: float,
+    jerk_max: float = math.inf,
+) -> Mission:
+    """``mission`` with its thrust range narrowed, tilt cone shrunk, jerk limited.
 
     A fuel-optimal plan rides its thrust bounds (bang-bang) and its cone,
     leaving the tracking feedback nothing to act with. The runner plans with
     ``thrust_margin`` (a share of the range, at each end) and ``tilt_margin``
     (rad) kept back; the tracker still limits its command to the true
-    envelope. The plan stays lossless-convex and feasible for the vehicle.
+    envelope. ``jerk_max`` (m/s^3; the mission's own limit if that is
+    lower) keeps the thrust vector turning no faster than the onboard
+    attitude loop follows. The plan stays lossless-convex and feasible for
+    the vehicle.
     """
-    v = mission.vehicle
+    v = with_jerk_limit(mission, jerk_max).vehicle
     span = v.thrust_max - v.thrust_min
     tight = dataclasses.replace(
         v,
@@ -135,6 +144,17 @@ def with_margins(mission: Mission, thrust_margin: float, tilt_margin: float) -> 
         tilt_max=v.tilt_max - tilt_margin,
     )
     return dataclasses.replace(mission, vehicle=tight)
+
+
+def with_jerk_limit(mission: Mission, jerk_max: float) -> Mission:
+    """``mission`` with ``|du/dt| <= jerk_max`` (m/s^3) unless its own is lower.
+
+    Take-off and landing segments planned from it (`build_flight`) inherit
+    the limit, so every segment joins the next without a thrust step.
+    """
+    v = mission.vehicle
+    limited = dataclasses.replace(v, jerk_max=min(v.jerk_max, jerk_max))
+    return dataclasses.replace(mission, vehicle=limited)
 
 
 def transfer_plan(

@@ -54,12 +54,17 @@ class VehicleLimits:
         thrust_min: smallest total thrust the motors hold, N (> 0).
         thrust_max: largest total thrust, N.
         tilt_max: half-angle of the thrust pointing cone about +z, rad.
+        jerk_max: largest change rate of the commanded acceleration vector
+            ``|du/dt|``, m/s^3 (``inf``: none, the thesis). The onboard
+            attitude loop turns the thrust vector only so fast; a plan
+            within this rate can be tracked where a bang-bang one lags.
     """
 
     mass: float
     thrust_min: float
     thrust_max: float
     tilt_max: float
+    jerk_max: float = math.inf
 
     def __post_init__(self) -> None:
         _check(self.mass > 0, "[vehicle].mass", self.mass, "> 0 kg")
@@ -76,6 +81,7 @@ class VehicleLimits:
             round(math.degrees(self.tilt_max), 9),
             "0 < tilt < 90 deg",
         )
+        _check(self.jerk_max > 0, "[vehicle].jerk_max", self.jerk_max, "> 0 m/s^3")
 
     @property
     def rho1(self) -> float:

@@ -3,7 +3,8 @@
 The format (``docs/missions.md`` and the shipped ``offboard/missions``)::
 
     name = "table_4_2"             # optional label
-    [vehicle]  mass (kg), thrust_min (N), thrust_max (N), tilt_max_deg
+    [vehicle]  mass (kg), thrust_min (N), thrust_max (N), tilt_max_deg,
+               jerk_max (m/s^3, optional)
     [time]     tf (s, or "min" / "min_fuel"), steps, reference_tf (s)
     [room]     lower, upper         # 3 numbers or "free"
     [start]    position, velocity
@@ -36,7 +37,7 @@ from offboard.shipped import find_file, shipped_names
 _KEYS: dict[str, set[str]] = {
     "": {"name", "description", "vehicle", "time", "room", "start", "final"}
     | {"waypoints", "corridors", "obstacles"},
-    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg"},
+    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg", "jerk_max"},
     "time": {"tf", "steps", "reference_tf"},
     "room": {"lower", "upper"},
     "start": {"position", "velocity"},
@@ -158,6 +159,7 @@ def _vehicle(t: dict[str, Any]) -> VehicleLimits:
         thrust_min=_number(t, "[vehicle]", "thrust_min"),
         thrust_max=_number(t, "[vehicle]", "thrust_max"),
         tilt_max=math.radians(_number(t, "[vehicle]", "tilt_max_deg")),
+        jerk_max=_number(t, "[vehicle]", "jerk_max") if "jerk_max" in t else math.inf,
     )
 
 

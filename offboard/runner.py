@@ -36,18 +36,24 @@ import numpy as np
 from offboard.attitude import YawMode
 from offboard.estimation import ObserverParams, VelocityObserver, vehicle_accel_world
 from offboard.flight_log import FlightLog
-from offboard.flight_plan import FlightPlan, build_flight, landing_from, with_margins
+from offboard.flight_plan import (
+    FlightPlan,
+    build_flight,
+    landing_from,
+    with_jerk_limit,
+    with_margins,
+)
 from offboard.guidance import Guidance, Setpoint
 from offboard.mission import Mission
 from offboard.mission_file import load_mission, resolve_mission
 from offboard.outcome import Outcome
 from offboard.planning import InfeasibleMission, plan
 from offboard.recording import FlightRecorder
-from offboard.start_gate import hold_at_start
-from offboard.swarm_member import SwarmMember
 from offboard.rejections import Rejections
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.replanner import ReplanSettings
+from offboard.start_gate import hold_at_start
+from offboard.swarm_member import SwarmMember
 from offboard.target import TargetSource
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
@@ -79,9 +85,10 @@ class FlyConfig:
     yaw_mode: YawMode = YawMode.HOLD
     hold_s: float = 3.0
     thrust_scale: float = 1.0
-    ff_lead_s: float = 0.1
+    ff_lead_s: float = 0.25  # s: ~ the attitude loop's lag (FlightPlan.reference)
     ff_lead_z_s: float = 0.05
     thrust_margin: float = 0.1
+    jerk_max: float = 7.0  # m/s^3: the plans' thrust-vector rate (with_margins)
     tilt_margin_deg: float = 5.0
     record: Path | None = None
     viewer: str | None = None
@@ -225,7 +232,7 @@ class Runner:
         est = self.observer.estimate(self._now())
         ground = self._ground_position(est.position_world)
         try:
-            self.flight = build_flight(self.mission, mission_plan, ground,
+            self.flight = build_flight(self._limited(), mission_plan, ground,
                                        self.config.hold_s)  # fmt: skip
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
@@ -250,13 +257,17 @@ class Runner:
             return self.member.mission_plan
         c = self.config
         flown = with_margins(
-            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg)
+            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max
         )
         self._flown = flown
         try:
             return plan(flown)
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+
+    def _limited(self) -> Mission:
+        """The mission with the flight's jerk limit: for take-off and landing."""
+        return with_jerk_limit(self.mission, self.config.jerk_max)
 
     def _start_replanning(self, mission_plan) -> None:
         """Set up in-flight replanning (`offboard.replanning.in_flight`)."""
@@ -448,7 +459,7 @@ class Runner:
         est = self.observer.estimate(t)
         ft = t - self._flight_t0
         self.progress("interrupted: landing")
-        self.flight = landing_from(self.mission, est.position_world,
+        self.flight = landing_from(self._limited(), est.position_world,
                                    est.velocity_world, 0.0, ft)  # fmt: skip
         self._landing = True
         if self.recorder is not None:

@@ -65,22 +65,22 @@ def _frozen(value: ArrayLike, name: str) -> FloatArray:
 class TrackingGains:
     """Gains of ``U = Kp e_p + Kd e_v + Ki e_i + U_ff``, per world axis.
 
-    The defaults were tuned in the SITL on Table 4.2 with the 2014 profile
-    (whose attitude loop rises in 0.43 s with 10 % overshoot), with the feed-
-    forward led by 0.1 s horizontally and 0.05 s vertically
-    (`offboard.flight_plan.FlightPlan.reference`): horizontally ``kp = 6``, ``kd
-    = 6`` (``omega = 2.45`` rad/s, ``zeta = 1.22``) gave about 1.5 cm RMS per
-    axis on Table 4.2 and 4.8 / 1.7 cm in x / y on the more agile Table 4.3;
-    ``kp = 8``, ``kd = 6`` was as good on 4.2 but rang after 4.3's hard final
-    braking (7.6 cm off after a 2 s hold); ``kp = 4``, ``kd = 4`` gave 2.6 / 2.0
-    cm on 4.2, and ``kp = 12``, ``kd = 8`` started to fight the attitude loop's
-    lag (11 cm max). Vertically the collective thrust acts directly (motor lag
-    ~0.03 s): ``kp = 10``, ``kd = 6`` (``omega = 3.2``, ``zeta = 0.95``), 0.9 cm
-    RMS. The z integral, ``ki = 1.5``, adds a slow real pole (a few s): it
-    removes a constant bias (thrust-map error, battery sag) without disturbing
-    the transient. The horizontal ``ki = 1.0`` is used only with ``integral_axes
-    = "all"``. ``integral_limit = 2.0`` m/s^2, about 20 % of gravity, covers a
-    20 % thrust-map error and at most ~11 degrees of tilt.
+    The defaults were tuned in the SITL on Tables 4.2 and 4.3 with the 2014
+    profile (whose attitude loop rises in 0.43 s with 10 % overshoot; t50
+    0.19 s), flying plans limited to ``jerk_max = 7`` m/s^3 with the
+    feed-forward led by 0.25 s horizontally and 0.05 s vertically
+    (`offboard.flight_plan`). Horizontally ``kp = 6``, ``kd = 6`` (``omega
+    = 2.45`` rad/s, ``zeta = 1.22``); ``kp = 8`` rang after 4.3's final
+    braking and ``kp = 12``, ``kd = 8`` fought the attitude loop's lag.
+    Vertically the collective thrust acts directly (motor lag ~0.03 s):
+    ``kp = 10``, ``kd = 6`` (``omega = 3.2``, ``zeta = 0.95``). The z
+    integral, ``ki = 4``, is read as a thrust efficiency
+    (`offboard.guidance`): it takes out a 5 % thrust-map error within the
+    take-off (``ki = 1.5`` left 4 cm RMS on 4.2 with that error, ``ki = 4``
+    1.5 cm, ``ki = 8`` no better). The horizontal ``ki = 1.0`` is used only
+    with ``integral_axes = "all"``. ``integral_limit = 2.0`` m/s^2, about 20
+    % of gravity, covers a 20 % thrust-map error and at most ~11 degrees of
+    tilt.
 
     Attributes:
         kp: position gains, 1/s^2, (3,), world x, y, z.
@@ -95,7 +95,7 @@ class TrackingGains:
 
     kp: FloatArray = field(default_factory=lambda: np.array([6.0, 6.0, 10.0]))
     kd: FloatArray = field(default_factory=lambda: np.array([6.0, 6.0, 6.0]))
-    ki: FloatArray = field(default_factory=lambda: np.array([1.0, 1.0, 1.5]))
+    ki: FloatArray = field(default_factory=lambda: np.array([1.0, 1.0, 4.0]))
     integral_axes: IntegralAxes = "z"
     integral_limit: float = 2.0
 

@@ -18,6 +18,8 @@ The problem, with ``dt = tf / N`` and ``a_k = u_k + g``:
                 r_k[i] = w.position[i]  at k = floor(w.time / dt + 0.5)
                 c.lower <= r_k <= c.upper  at the nodes with
                     ceil(c.start / dt - 1e-9) <= k <= floor(c.end / dt + 1e-9)
+                ||u_k+1 - u_k|| <= jerk_max dt  (finite jerk_max only), and
+                ||u_0 + g|| <= jerk_max dt if v_0 = 0, ||u_N-1 + g|| likewise
 
 Infinite bound components and NaN waypoint components are dropped.
 
@@ -169,6 +171,14 @@ def solve_loop(mission: Mission, solver: str = cp.CLARABEL) -> OracleSolution:
             for i in up:
                 cons.append(r[k][i] <= c.upper[i])
 
+    if math.isfinite(v_lim.jerk_max):  # hover before a start / after an end at rest
+        step = v_lim.jerk_max * dt
+        cons += [cp.norm(u[k + 1] - u[k], 2) <= step for k in range(n - 1)]
+        if not np.any(m.start_velocity):
+            cons.append(cp.norm(u[0] + m.gravity, 2) <= step)
+        if not np.any(m.final_velocity):
+            cons.append(cp.norm(u[n - 1] + m.gravity, 2) <= step)
+
     prob = cp.Problem(cp.Minimize(dt * cp.sum(cp.hstack(sigma))), cons)
     setup_s = time.perf_counter() - t0
 
@@ -303,7 +313,8 @@ def residuals(
         ``{group: violation}`` with the groups ``"dynamics_position"``,
         ``"dynamics_velocity"``, ``"start"``, ``"final"``, ``"thrust_min"``,
         ``"thrust_max"``, ``"pointing"``, ``"lcvx_norm"``, ``"room"``, one
-        ``"waypoint[j]"`` per waypoint and one ``"corridor[j]"`` per corridor.
+        ``"waypoint[j]"`` per waypoint, one ``"corridor[j]"`` per corridor
+        and, with a finite ``jerk_max``, ``"thrust_rate"``.
         Equalities give the largest absolute error, inequalities the largest
         ``max(0, amount violated)``; 0.0 means satisfied.
 
@@ -337,4 +348,11 @@ def residuals(
         out[f"corridor[{j}]"] = _box_violation(
             r[nodes.start : nodes.stop], c.lower, c.upper
         )
+    if math.isfinite(veh.jerk_max):
+        steps = list(np.diff(u, axis=0))
+        if not np.any(m.start_velocity):
+            steps.append(u[0] + m.gravity)
+        if not np.any(m.final_velocity):
+            steps.append(u[-1] + m.gravity)
+        out["thrust_rate"] = _pos(np.linalg.norm(steps, axis=1) - veh.jerk_max * dt)
     return out

@@ -15,6 +15,7 @@ import offboard
 from offboard.demo import run_demo
 from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
+from offboard.runner import FlyConfig
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -31,7 +32,9 @@ def test_demo_end_to_end(tmp_path):
     assert ok, text
     rec = read_recording(tmp_path / "flight.rrd")
     mission = offboard.load_mission("table_4_2")
-    flown_plan = offboard.plan(with_margins(mission, 0.1, np.radians(5.0)))
+    c = FlyConfig(mission="table_4_2")  # the demo flies the runner's defaults
+    margins = (c.thrust_margin, np.radians(c.tilt_margin_deg), c.jerk_max)
+    flown_plan = offboard.plan(with_margins(mission, *margins))
     mission_seg = next(s for s in rec.segments if s.name == "mission")
     in_mission = (rec.planned_t >= mission_seg.start_s - 1e-9) & (
         rec.planned_t <= mission_seg.end_s + 1e-9

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg
-from cvxpy_oracle import residuals, solve_vectorised
+from cvxpy_oracle import residuals, solve_loop, solve_vectorised
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -36,6 +36,36 @@ def test_shipped_missions_match_cvxpy(name, steps):
     assert p.status == "optimal"
     assert p.position.shape == (steps + 1, 3) and p.accel.shape == (steps, 3)
     check_against_oracle(m, p)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("backend", ["clarabel", "qpsolvers"])
+def test_thrust_rate_limit_matches_cvxpy_and_holds(name, backend):
+    """A jerk limit: the SOCP equals CVXPY's full-state loop; both backends obey it.
+
+    The limit binds (the unlimited plan steps its thrust vector by far more
+    than ``jerk_max dt``), the plan joins hover at its ends at rest, and
+    the fuel-optimal plan stays lossless.
+    """
+    base = offboard.load_mission(name)
+    jerk = 7.0
+    m = dataclasses.replace(
+        base, vehicle=dataclasses.replace(base.vehicle, jerk_max=jerk)
+    )
+    p = offboard.plan(m, offboard.PlannerSettings(backend=backend))
+    steps = np.linalg.norm(np.diff(p.accel, axis=0), axis=1)
+    free = offboard.plan(base)
+    assert np.linalg.norm(np.diff(free.accel, axis=0), axis=1).max() > 2 * jerk * m.dt
+    assert steps.max() <= jerk * m.dt * (1 + 1e-6)
+    for u_end in (p.accel[0], p.accel[-1]):
+        assert np.linalg.norm(u_end + m.gravity) <= jerk * m.dt * (1 + 1e-6)
+    if backend == "clarabel":
+        ref = solve_loop(m)
+        assert ref.status == "optimal"
+        assert abs(p.fuel - ref.objective) <= TOL * abs(ref.objective)
+        res = residuals(m, p.position, p.velocity, p.accel, p.sigma)
+        assert max(res.values()) <= TOL, res
+        assert p.lossless_gap <= TOL
 
 
 def test_thesis_defect_b_has_dt():

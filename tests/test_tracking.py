@@ -203,8 +203,10 @@ def fly_held_then_released(hold, naive=False, dt=0.01, t_end=20.0):
     """1-D vertical point mass held on the ground for ``hold`` s, reference 2 m up.
 
     Returns the heights after release (m) and the largest |integral| (m/s^2).
+    The integral is slow (``ki = 1.5``) so that a fresh flight stays inside
+    its limit and a wound-up one shows as extra overshoot.
     """
-    gains = TrackingGains()
+    gains = TrackingGains(ki=np.array([1.0, 1.0, 1.5]))
     ctrl = TrackingController(gains, ENV)
     z, vz, integral = 0.0, 0.0, 0.0
     heights, worst = [], 0.0
@@ -230,8 +232,9 @@ def fly_held_then_released(hold, naive=False, dt=0.01, t_end=20.0):
 def test_anti_windup_after_long_saturation():
     """Held down 10 s, saturated: no windup, recovery as if never held."""
     held, worst = fly_held_then_released(hold=10.0)
-    fresh, _ = fly_held_then_released(hold=0.0)
+    fresh, fresh_worst = fly_held_then_released(hold=0.0)
     assert worst <= TrackingGains().integral_limit
+    assert fresh_worst < TrackingGains().integral_limit
     overshoot = held.max() - 2.0
     assert overshoot < 0.25
     assert overshoot == pytest.approx(fresh.max() - 2.0, abs=1e-3)

@@ -18,8 +18,10 @@ Constraints (block names in quotes): "start", "start_velocity",
 "dynamics", "final_velocity", "final", one "waypoint[j]" per waypoint,
 "room" at the interior nodes, one "corridor[j]" per corridor,
 "thrust_min" (sigma >= rho1), "thrust_max" (sigma <= rho2),
-"pointing" (u_z >= sigma cos theta) and "lcvx_norm" (||u_k|| <= sigma_k).
-Infinite ("free") bounds are dropped. Objective: ``dt * sum(sigma)``.
+"pointing" (u_z >= sigma cos theta), "lcvx_norm" (||u_k|| <= sigma_k) and,
+with a finite ``jerk_max``, "thrust_rate" (``||u_k+1 - u_k|| <= jerk_max dt``,
+and ``u`` within ``jerk_max dt`` of hover at an end at rest). Infinite
+("free") bounds are dropped. Objective: ``dt * sum(sigma)``.
 """
 
 from __future__ import annotations
@@ -200,6 +202,36 @@ def thrust_blocks(m: Mission, lay: Layout) -> list[Block]:
     ]  # fmt: skip
 
 
+def thrust_rate_block(m: Mission, lay: Layout) -> Block:
+    """``||u_k+1 - u_k|| <= jerk_max dt``, one 4-cone per pair of nodes.
+
+    An end at rest joins a hover (``u = -g``): the first and last inputs
+    are held within one step's change of it, so the plan also joins the
+    segments before and after it without a step in the thrust vector.
+    """
+    n, c, hover = m.steps, m.vehicle.jerk_max * m.dt, -m.gravity
+    pairs = [(k, k + 1) for k in range(n - 1)]  # (a, b): the cone holds u_b - u_a
+    if not np.any(m.start_velocity):
+        pairs.insert(0, (None, 0))
+    if not np.any(m.final_velocity):
+        pairs.append((n - 1, None))
+    terms, b, node = [], np.zeros(4 * len(pairs)), []
+    for i, (a, bb) in enumerate(pairs):
+        rows = 4 * i + 1 + np.arange(3)
+        b[4 * i] = c
+        if bb is None:
+            b[rows] += hover
+        else:
+            terms.append(_term(rows, lay.u0 + 3 * bb + np.arange(3), -1.0))
+        if a is None:
+            b[rows] -= hover
+        else:
+            terms.append(_term(rows, lay.u0 + 3 * a + np.arange(3), 1.0))
+        node += [a if a is not None else 0] * 4
+    return _block("thrust_rate", Cone.SOC, terms, b, np.array(node), "thrust_rate",
+                  soc_dim=4)  # fmt: skip
+
+
 def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
     """The minimum-fuel SOCP of ``m``, without the block groups in ``exclude``.
 
@@ -207,9 +239,10 @@ def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
     """
     lay = Layout(m.steps)
     dropped = set(exclude)
-    blocks = [
-        b for b in path_blocks(m, lay) + thrust_blocks(m, lay) if b.group not in dropped
-    ]
+    blocks = path_blocks(m, lay) + thrust_blocks(m, lay)
+    if math.isfinite(m.vehicle.jerk_max):
+        blocks.append(thrust_rate_block(m, lay))
+    blocks = [b for b in blocks if b.group not in dropped]
     q = np.zeros(lay.n)
     q[lay.sigma0 :] = m.dt
     return assemble(blocks, q)

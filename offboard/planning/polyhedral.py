@@ -10,7 +10,9 @@ conic constraints:
 - thrust: in the meridian plane (s = ||u_xy||, u_z), L chords of the arc
   of radius rho2 from the +z axis to the cone edge bound the cap from
   inside; ``||u_xy|| <= max_i (n_i . u_xy) / cos(pi/M)`` turns each chord
-  into M half-spaces that imply it.
+  into M half-spaces that imply it;
+- thrust rate (a finite ``jerk_max``): the cube of half-side ``jerk_max dt /
+  sqrt(3)`` on each step's change lies inside the rate ball.
 
 Objective: ``dt * sum ||u_k||^2`` (minimum energy), so the program has a
 quadratic cost and only linear constraints (a QP).
@@ -71,6 +73,32 @@ def polyhedral_thrust_blocks(
     ]  # fmt: skip
 
 
+def thrust_rate_box_block(m: Mission, lay: Layout) -> Block:
+    """``|u_k+1 - u_k|_i <= jerk_max dt / sqrt(3)`` per axis: inside the ball.
+
+    Ends at rest are tied to hover as in `formulation.thrust_rate_block`.
+    """
+    n, c, hover = m.steps, m.vehicle.jerk_max * m.dt / math.sqrt(3), -m.gravity
+    diff = sp.diags([np.ones(n - 1), -np.ones(n - 1)], [1, 0], shape=(n - 1, n))
+    rows, offset = [diff], [np.zeros((n - 1, 3))]
+    unit = sp.csr_matrix(([1.0], ([0], [0])), shape=(1, n))
+    if not np.any(m.start_velocity):
+        rows.insert(0, unit)
+        offset.insert(0, -hover[None, :])
+    if not np.any(m.final_velocity):
+        rows.append(-sp.csr_matrix(([1.0], ([0], [n - 1])), shape=(1, n)))
+        offset.append(hover[None, :])
+    d = sp.kron(sp.vstack(rows), sp.eye(3)).tocoo()  # rows: (pair, axis)
+    off = np.concatenate(offset).ravel()
+    r = np.concatenate([d.row, d.row + d.shape[0]])
+    cols = lay.u0 + np.concatenate([d.col, d.col])
+    vals = np.concatenate([d.data, -d.data])
+    b = np.concatenate([c - off, c + off])
+    node = np.tile(np.repeat(np.arange(d.shape[0] // 3), 3), 2)
+    return _block("thrust_rate_box", Cone.NONNEG, [(r, cols, vals)], b, node,
+                  "thrust_rate")  # fmt: skip
+
+
 def build_qp_program(
     m: Mission, azimuth: int = 8, elevation: int = 4, exclude: tuple[str, ...] = ()
 ) -> ConeProgram:
@@ -82,6 +110,8 @@ def build_qp_program(
         )
     lay = Layout(m.steps, with_sigma=False)
     blocks = path_blocks(m, lay) + polyhedral_thrust_blocks(m, lay, azimuth, elevation)
+    if math.isfinite(m.vehicle.jerk_max):
+        blocks.append(thrust_rate_box_block(m, lay))
     blocks = [b for b in blocks if b.group not in exclude]
     diag = np.zeros(lay.n)
     diag[lay.u0 :] = 2 * m.dt  # 1/2 z'Pz = dt sum ||u||^2
