@@ -37,8 +37,11 @@ from offboard.planning import (
     SolverFailed,
     plan,
 )
+from offboard.planning.scp import ScpStats
+from offboard.planning.swarm_planner import METHODS, plan_swarm
 from offboard.replanning.replanner import Arrival, ReplanSettings
 from offboard.runner import FlyConfig, Runner
+from offboard.swarm_file import is_swarm_file, load_swarm
 from offboard.thrust_map import thrust_map_names
 from protocol.errors import ProtocolError
 
@@ -61,6 +64,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, help="override [time].steps")
     p.add_argument("--tf", help='override [time].tf: seconds, "min" or "min_fuel"')
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--method", choices=METHODS, default="stacked", help="swarm files: how"
+    )
     _fly_parser(sub)
     d = sub.add_parser("demo", help="fly a shipped mission on the embedded SITL")
     d.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
@@ -213,7 +219,23 @@ def _plan_json(p: Plan) -> dict[str, object]:
         accel=p.accel.tolist(),
         sigma=p.sigma.tolist(),
     )
-    return out
+    return out | _scp_summary(p)
+
+
+def _scp_summary(p: Plan) -> dict[str, object]:
+    """The SCP facts of a plan with keep-outs (empty for a convex plan)."""
+    s = p.stats
+    if not isinstance(s, ScpStats):
+        return {}
+    finite = lambda x: x if math.isfinite(x) else None  # noqa: E731
+    return {
+        "scp_iterations": s.scp_iterations,
+        "scp_converged": s.converged,
+        "worst_clearance_m": finite(s.worst_clearance_m),
+        "clearance_resolution_m": s.clearance_resolution_m,
+        "min_separation_m": finite(s.min_separation_m),
+        "lossless_gaps": list(s.lossless_gaps),
+    }
 
 
 def _human(p: Plan, reference: Plan | None) -> str:
@@ -231,6 +253,14 @@ def _human(p: Plan, reference: Plan | None) -> str:
         f"solve time     {1e3 * s.build_s:.2f} ms build + {1e3 * s.solve_s:.2f} ms "
         f"solve, {1e3 * s.total_s:.2f} ms in all",
     ]
+    scp = _scp_summary(p)
+    if scp:
+        lines.append(
+            f"SCP            {scp['scp_iterations']} iterations, "
+            + ("converged" if scp["scp_converged"] else "NOT converged")
+            + f", worst obstacle clearance {p.stats.worst_clearance_m:.4f} m "
+            f"(+- {scp['clearance_resolution_m']:.1e} m, continuous time)"
+        )
     if reference is not None:
         lines.append(
             f"vs SOCP        fuel {reference.fuel:.6f} m/s at the SOCP optimum: "
@@ -248,6 +278,8 @@ def _error(args: argparse.Namespace, status: str, message: str, **extra) -> None
 
 def run_plan(args: argparse.Namespace) -> int:
     """``offboard plan``: returns the exit code."""
+    if is_swarm_file(args.mission):
+        return run_plan_swarm(args)
     try:
         mission = _override(load_mission(args.mission), args.steps, args.tf)
         settings = PlannerSettings(
@@ -272,6 +304,44 @@ def run_plan(args: argparse.Namespace) -> int:
         _error(args, "solver_failed", str(exc))
         return EXIT_SOLVER
     print(json.dumps(_plan_json(result)) if args.json else _human(result, reference))
+    return EXIT_OK
+
+
+def run_plan_swarm(args: argparse.Namespace) -> int:
+    """``offboard plan SWARM.toml``: per-vehicle fuel and the separation."""
+    try:
+        result = plan_swarm(load_swarm(args.mission), method=args.method)
+    except (MissionError, ValueError) as exc:
+        _error(args, "bad_input", str(exc))
+        return EXIT_BAD_INPUT
+    except InfeasibleMission as exc:
+        _error(args, "infeasible", exc.diagnosis.message)
+        return EXIT_INFEASIBLE
+    except SolverFailed as exc:
+        _error(args, "solver_failed", str(exc))
+        return EXIT_SOLVER
+    if args.json:
+        out = result.summary()
+        for v, p in zip(out["vehicles"], result.plans, strict=True):
+            v.update(position=p.position.tolist(), accel=p.accel.tolist())
+        print(json.dumps(out))
+        return EXIT_OK
+    print(f"swarm          {result.swarm} ({len(result.plans)} vehicles, "
+          f"{result.method})")  # fmt: skip
+    for name, p in zip(result.vehicle_names, result.plans, strict=True):
+        print(f"  {name:12s} fuel {p.fuel:.6f} m/s, lossless gap {p.lossless_gap:.1e}")
+    print(f"fuel           {result.fuel:.6f} m/s in all")
+    print(
+        f"separation     {result.min_separation_m:.4f} m worst in continuous time "
+        f"(required {result.required_separation_m} m)"
+    )
+    if math.isfinite(result.worst_clearance_m):
+        print(f"clearance      {result.worst_clearance_m:.4f} m worst obstacle")
+    print(
+        f"SCP            {result.iterations} iterations, "
+        + ("converged" if result.converged else "NOT converged")
+        + f", {1e3 * result.solve_time_s:.1f} ms"
+    )
     return EXIT_OK
 
 
