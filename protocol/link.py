@@ -94,7 +94,8 @@ class PeerStats:
         frames: Frames accepted.
         heartbeats: HEARTBEATs accepted.
         last_heartbeat_s: ``time.monotonic()`` of the last HEARTBEAT [s].
-        lost: Frames missing from sequence gaps (mod 256, repeats ignored).
+        lost: Frames missing from sequence gaps (mod 256; repeats and frames
+            up to 128 behind the newest, i.e. reordered ones, are no gap).
         loss_percent: ``100 lost / (lost + frames)`` [%].
     """
 
@@ -150,9 +151,13 @@ class _PeerTrack:
     address: Address | None = None
 
     def count(self, received: Received, now_s: float) -> None:
-        if self.last_seq is not None and received.seq != self.last_seq:
-            self.lost += (received.seq - self.last_seq - 1) % 256
-        self.last_seq = received.seq
+        step = None if self.last_seq is None else (received.seq - self.last_seq) % 256
+        if step is not None and step > 128:  # late (reordered): counted as a gap
+            step, self.lost = 0, max(0, self.lost - 1)  # when it was skipped
+        elif step is not None and step > 0:
+            self.lost += step - 1
+        if step != 0:
+            self.last_seq = received.seq
         self.frames += 1
         if isinstance(received.message, Heartbeat):
             self.heartbeats += 1
