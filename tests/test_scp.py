@@ -229,3 +229,17 @@ def test_signed_distances_are_exact():
     n = np.array([[0.6, 0.0, 0.8], [-1.0, 0.0, 0.0]])
     np.testing.assert_allclose(box.support(n), [0.6 + 2.4, 0.0])
     np.testing.assert_allclose(cyl.support(n), [0.6 * 1.5 + 1.6, -0.5])
+
+
+def test_cli_prints_scp_facts(capsys):
+    import json
+
+    from offboard.cli import main
+
+    assert main(["plan", "box_obstacle"]) == 0
+    text = capsys.readouterr().out
+    assert "SCP" in text and "converged" in text and "clearance" in text
+    assert main(["plan", "box_obstacle", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scp_converged"] and out["worst_clearance_m"] >= 0
+    assert len(out["lossless_gaps"]) == out["scp_iterations"]

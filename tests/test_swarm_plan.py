@@ -162,3 +162,15 @@ def test_two_vehicles_with_an_obstacle_swap_around_it():
     for p in sp.plans:
         t = np.linspace(0, p.tf, 4001)
         assert np.min(cyl.signed_distance(p.sample(t)[0])) >= 0.0
+
+
+def test_cli_plans_a_swarm_file_as_json(capsys):
+    import json
+
+    from offboard.cli import main
+
+    assert main(["plan", "swap4", "--json", "--method", "prioritized"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "prioritized" and len(out["vehicles"]) == 4
+    assert out["min_separation_m"] >= out["required_separation_m"] == 0.45
+    assert all(v["lossless_gap"] <= TOL for v in out["vehicles"])
