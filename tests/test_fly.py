@@ -21,8 +21,8 @@ def test_thesis_missions_fly_from_the_ground_and_back(mission):
     assert summary["outcome"] == "completed", summary["reason"]
     assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
     assert summary["final_error_m"] < 0.05
-    assert summary["tracking_rms_m"] < 0.15
-    assert summary["tracking_max_m"] < 0.3
+    assert summary["tracking_rms_m"] < 0.03  # the bench: 1.5-1.9 cm with impairments
+    assert summary["tracking_max_m"] < 0.06
     assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
     assert summary["loop"]["rate_hz"] == pytest.approx(100, rel=0.05)
     assert math.isfinite(summary["flight_time_s"])
