@@ -30,6 +30,7 @@ from sitl.mocap import MocapConfig
 from sitl.profile import ProfileError, profile_names
 from sitl.runner import Sitl, SitlConfig
 from sitl.server import ServerConfig
+from sitl.wind import add_wind_arguments, wind_from_args
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -81,6 +82,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int)
     add_fault_arguments(p)
     add_fleet_arguments(p)
+    add_wind_arguments(p)
     return p  # fmt: skip
 
 
@@ -107,6 +109,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         duration_s=a.duration,
         seed=a.seed,
         link_impairment=impairment_from_args(a),
+        wind=wind_from_args(a),
     )
 
 

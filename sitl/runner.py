@@ -32,6 +32,7 @@ from sitl.profile import load_profile
 from sitl.rejections import RejectionLog, summary
 from sitl.server import Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
+from sitl.wind import WindModel
 
 MAX_TICKS_PER_PASS = 20
 """Vehicle ms advanced between two looks at the socket."""
@@ -54,6 +55,8 @@ class SitlConfig:
     attitude_noise_rad: float = 0.0
     link_impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
     """Loss, latency, ... of the emulator's own link, both ways (vehicle s)."""
+    wind: WindModel = field(default_factory=WindModel)
+    """Steady wind and gusts (`sitl.wind`)."""
 
 
 def _log(t: float, text: str) -> None:
@@ -108,10 +111,11 @@ class Sitl:
     def _advance(self, until: float) -> None:
         """Step the vehicle to ``until`` (s), stopping at every event."""
         v, server, mocap = self.vehicle, self.server, self.mocap
+        wind = self.config.wind
         while v.t + 5e-4 < until:
             stop = min(until, server.next_event(), mocap.next_sample_t)
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - v.t) / v.DT)))
-            v.step(ticks)
+            v.step(ticks, wind.force_world(v.t, v.velocity_world))
             now = v.t
             mocap.observe(now, v.position_world)
             for sample in mocap.poll(now):
