@@ -139,6 +139,11 @@ class Mission:
         obstacles: keep-out shapes at every time (planned by sequential
             convex programming, `offboard.planning.scp`).
         gravity: m/s^2 in the world frame, (3,).
+        start_accel: the commanded u just before the start, m/s^2, (3,), or
+            None. With a finite ``jerk_max`` the first input stays within
+            ``jerk_max dt`` of it (an in-flight replan joins the plan it
+            replaces without a step in the thrust vector); None holds an
+            end at rest near hover instead.
     """
 
     vehicle: VehicleLimits
@@ -156,10 +161,16 @@ class Mission:
     time_mode: TimeMode = TimeMode.FIXED
     name: str = "mission"
     gravity: np.ndarray = field(default_factory=lambda: GRAVITY_WORLD.copy())
+    start_accel: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in _VECTOR_FIELDS:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if self.start_accel is not None:
+            object.__setattr__(self, "start_accel", _frozen(self.start_accel))
+            a = self.start_accel
+            ok = a.shape == (3,) and bool(np.all(np.isfinite(a)))
+            _check(ok, "start_accel", a.tolist(), "3 finite components, m/s^2")
         validate(self)
 
     @property

@@ -188,3 +188,42 @@ def test_commanded_thrust_steps_little_at_a_switch(flown):
     full = [s for b, s in steps if b == 1.0]
     assert max(blended) < 0.25 * feedback + 0.1  # m/s^2: 1 % of g for the replan
     assert np.mean(full) > 2 * np.mean(blended)
+
+
+def test_first_thrust_joins_the_replaced_plan_under_a_rate_limit():
+    """With jerk_max the replan's u_0 is within jerk_max dt of the u flown before.
+
+    A noisy estimate would otherwise move the first u of a fuel-optimal
+    replan by up to metres per s^2 at the switch.
+    """
+    m = with_margins(load_mission("table_4_2"), 0.1, math.radians(5.0), 7.0)
+    p = plan(m)
+    r = _replanner(m, p)
+    rng = np.random.default_rng(3)
+    steps = []
+    for earliest in np.arange(0.1, 3.0, 0.25):
+        ts = r.switch_time(earliest)
+        u_before = r.reference(ts - 0.5 * r.plan.dt)[2]
+        ref_p, ref_v, _ = r.reference(ts)
+        est = (ref_p + rng.normal(0, 0.01, 3), ref_v + rng.normal(0, 0.02, 3))
+        res = r.replan(ts, *est, deadline_s=10.0)
+        if res.accepted:
+            steps.append(np.linalg.norm(res.plan.accel[0] - u_before))
+    assert len(steps) >= 8
+    assert max(steps) <= m.vehicle.jerk_max * p.dt + 1e-6
+
+
+def test_qp_backend_replans_warm_started(flown):
+    """The QP backend (OSQP, warm start from the current plan) replans the tail."""
+    m, p = flown
+    r = _replanner(m, p, backend="qpsolvers", qp_solver="osqp")
+    k = 30
+    warm = r._warm_start(p.t[k], m.with_steps(m.steps - k).with_tf(m.tf - p.t[k]))
+    assert warm.shape == (3 * (m.steps - k + 1) + 3 * (m.steps - k),)
+    assert np.allclose(warm[:3], p.position[k])
+    result = r.replan(p.t[k], p.position[k], p.velocity[k], deadline_s=10.0)
+    assert result.accepted, result.reason
+    assert result.plan.stats.backend == "qpsolvers:osqp"
+    tail_fuel = p.dt * float(np.sum(p.sigma[k:]))
+    assert result.plan.fuel == pytest.approx(tail_fuel, rel=0.05)  # energy optimum
+    assert np.abs(result.plan.position[-1] - m.final_position).max() < 1e-3

@@ -207,11 +207,13 @@ def thrust_rate_block(m: Mission, lay: Layout) -> Block:
 
     An end at rest joins a hover (``u = -g``): the first and last inputs
     are held within one step's change of it, so the plan also joins the
-    segments before and after it without a step in the thrust vector.
+    segments before and after it without a step in the thrust vector. A
+    given ``Mission.start_accel`` (a replan) replaces the hover at the start.
     """
     n, c, hover = m.steps, m.vehicle.jerk_max * m.dt, -m.gravity
+    start_u = hover if m.start_accel is None else m.start_accel
     pairs = [(k, k + 1) for k in range(n - 1)]  # (a, b): the cone holds u_b - u_a
-    if not np.any(m.start_velocity):
+    if m.start_accel is not None or not np.any(m.start_velocity):
         pairs.insert(0, (None, 0))
     if not np.any(m.final_velocity):
         pairs.append((n - 1, None))
@@ -224,7 +226,7 @@ def thrust_rate_block(m: Mission, lay: Layout) -> Block:
         else:
             terms.append(_term(rows, lay.u0 + 3 * bb + np.arange(3), -1.0))
         if a is None:
-            b[rows] -= hover
+            b[rows] -= start_u
         else:
             terms.append(_term(rows, lay.u0 + 3 * a + np.arange(3), 1.0))
         node += [a if a is not None else 0] * 4

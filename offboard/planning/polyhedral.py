@@ -76,15 +76,17 @@ def polyhedral_thrust_blocks(
 def thrust_rate_box_block(m: Mission, lay: Layout) -> Block:
     """``|u_k+1 - u_k|_i <= jerk_max dt / sqrt(3)`` per axis: inside the ball.
 
-    Ends at rest are tied to hover as in `formulation.thrust_rate_block`.
+    Ends at rest are tied to hover (a given start u to it) as in
+    `formulation.thrust_rate_block`.
     """
     n, c, hover = m.steps, m.vehicle.jerk_max * m.dt / math.sqrt(3), -m.gravity
     diff = sp.diags([np.ones(n - 1), -np.ones(n - 1)], [1, 0], shape=(n - 1, n))
     rows, offset = [diff], [np.zeros((n - 1, 3))]
     unit = sp.csr_matrix(([1.0], ([0], [0])), shape=(1, n))
-    if not np.any(m.start_velocity):
+    if m.start_accel is not None or not np.any(m.start_velocity):
+        start_u = hover if m.start_accel is None else m.start_accel
         rows.insert(0, unit)
-        offset.insert(0, -hover[None, :])
+        offset.insert(0, -start_u[None, :])
     if not np.any(m.final_velocity):
         rows.append(-sp.csr_matrix(([1.0], ([0], [n - 1])), shape=(1, n)))
         offset.append(hover[None, :])

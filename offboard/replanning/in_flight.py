@@ -82,8 +82,10 @@ class FlightReplanning:
         self.mission_start_ft = seg.start_t
         self.mission_end_t = flown.tf
         self.target = target
-        self.offset = np.zeros(3) if target_offset_world is None else np.asarray(
-            target_offset_world, float
+        self.offset = (
+            np.zeros(3)
+            if target_offset_world is None
+            else np.asarray(target_offset_world, float)
         )
         self.hold_s = hold_s
         self.done = False

@@ -6,7 +6,9 @@ its own clock, t = 0 at ``ts``. World frame, SI units.
 
 - **Start**: the given state (the splice state, `splice_start`), clipped
   into the room (a vehicle pushed slightly through a wall still gets a
-  plan; the clip is reported).
+  plan; the clip is reported), and the u flown just before it: with a
+  thrust-rate limit the new plan's first u is within one step's change
+  of it, as between any two nodes of one plan.
 - **Final**: the mission's final state, or a given one (a moving target),
   clipped into the room (reported).
 - **Waypoints**: those whose node on the new grid is 1 or later are kept,
@@ -81,6 +83,7 @@ def remaining_mission(
     steps: int,
     final_position_world: np.ndarray | None = None,
     final_velocity_world: np.ndarray | None = None,
+    start_accel_world: np.ndarray | None = None,
 ) -> Remaining:
     """The rest of ``base`` from the state (position m, velocity m/s) at ``switch_t``.
 
@@ -93,6 +96,9 @@ def remaining_mission(
         final_position_world: replaces the mission's final position (a
             target), m; None keeps it.
         final_velocity_world: replaces the final velocity, m/s.
+        start_accel_world: the u flown just before ``switch_t``, m/s^2; with
+            a finite ``jerk_max`` the first u stays within one step's change
+            of it (`Mission.start_accel`).
 
     Raises:
         ValueError: nothing remains (``switch_t >= base.tf``) or ``steps < 2``.
@@ -135,6 +141,7 @@ def remaining_mission(
         final_velocity=np.asarray(final_v, float),
         waypoints=waypoints,
         corridors=corridors,
+        start_accel=start_accel_world,
     )
     return Remaining(
         mission=mission,

@@ -242,12 +242,13 @@ class Replanner:
         used = base
         reason, solves = "infeasible", 0
         steps = remaining_steps(horizon, self.plan.dt)
+        u_before = self.reference(switch_t - 0.5 * self.plan.dt)[2]
         for h in tries:
             candidate = base if h == horizon else rescheduled(base, switch_t, h)
             try:
                 remaining = remaining_mission(
                     candidate, switch_t, start_p, start_v, steps,
-                    final_position_world, final_velocity_world,
+                    final_position_world, final_velocity_world, u_before,
                 )  # fmt: skip
                 solves += 1
                 found = solve_plan(

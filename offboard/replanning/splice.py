@@ -9,9 +9,10 @@ new plan's start state becomes the reference. The choices:
   switches a second.
 - **From the old reference** (``blend = 0``): no step, but the plan never
   moves toward the vehicle; recovery is left to the tracker alone.
-- **First thrust fixed to the last command**: a new constraint in the
-  planner, and it would not help the feed-forward, which leads the
-  reference by 0.1 s (more than one ZOH step) and reads ``u_1`` anyway.
+- **First thrust fixed to the last command** (the full command, feedback
+  included): an equality the planner would have to meet exactly, often
+  outside the planning margins; it is kept as the weaker, rate-limit form
+  below.
 - **Blend** (chosen): start from ``ref + blend (est - ref)``. ``U`` steps
   by ``blend (Kp e + Kd e')`` at a switch, and the plan reaches the
   vehicle geometrically, ``(1 - blend)^k`` after k switches (0.75^8 = 0.1
@@ -20,7 +21,11 @@ new plan's start state becomes the reference. The choices:
   solves nearly the old plan's tail problem (principle of optimality);
   `tests/test_replanning.py` measures both parts.
 
-The integral term is untouched by a switch.
+The feed-forward itself is held continuous by the planner where the
+mission has a thrust-rate limit (``jerk_max``): the new plan's first u is
+within one step's change of the u flown before the switch
+(`offboard.mission.Mission.start_accel`), as between any two nodes of one
+plan. The integral term is untouched by a switch.
 """
 
 from __future__ import annotations
