@@ -154,6 +154,7 @@ class Runner:
         self._in_flight = False
         self._landing = False
         self._next_progress = 0.0
+        self._fuel_tick: tuple[float, float] | None = None
         self._flown: Mission | None = None
         self.replanning: FlightReplanning | None = None
         self.target = (
@@ -478,9 +479,7 @@ class Runner:
         self.log.flight_error.add(error)
         if ref.segment == "mission":
             self.log.mission_error.add(error)
-            self.log.fuel_used += (
-                float(np.linalg.norm(sp.u_world)) / self.config.rate_hz
-            )
+        self._add_fuel(ft, ref.segment == "mission", float(np.linalg.norm(sp.u_world)))
         if ref.segment == "hold" and math.isnan(self.log.arrival_error_m):
             self.log.arrival_error_m = error  # at the mission's end
         if ref.segment == "hold":
@@ -490,6 +489,17 @@ class Runner:
         if self._in_flight and error > self.config.tracking_limit_m:
             why = f"position error {error:.3f} m at t = {ft:.2f} s"
             raise FlightEnded(Outcome.TRACKING_DIVERGED, why)
+
+    def _add_fuel(self, ft: float, in_mission: bool, u_norm: float) -> None:
+        """Fuel used: each mission tick's ``|u|`` held until the next tick (s).
+
+        Integrated over the real tick spacing, so a late tick (a loaded
+        machine) does not drop the fuel it used.
+        """
+        last = self._fuel_tick
+        if last is not None:
+            self.log.fuel_used += last[1] * (ft - last[0])
+        self._fuel_tick = (ft, u_norm) if in_mission else None
 
     def _check_faults(self, t: float) -> None:
         if self.stop.is_set() and self.log.armed_t is None:
