@@ -130,7 +130,10 @@ def test_first_scp_subproblem_matches_an_independent_cvxpy_formulation():
     )
     assert keep.size > 0 and sep.size == 0
     stack = _Stack([m])
-    ours = solve_clarabel(stack.program(keep, sep, refs, s.trust_radius_m))
+    ours = solve_clarabel(
+        stack.program(keep, sep, refs, s.trust_radius_m, s.slack_weight)
+    )
+    assert stack.slack(ours.z) <= 1e-7
     prob, r_ref = _oracle_subproblem(m, keep, refs[0].position, s.trust_radius_m)
     assert prob.status == "optimal"
     assert ours.objective == pytest.approx(prob.value, rel=TOL)

@@ -16,14 +16,19 @@ and a trust region.
 - Trust region: ``|r_k - r_k,ref| <= trust_radius_m`` per axis at every
   interior node (a box, so it stays a linear row). The half-spaces are
   conservative for any reference, so the region is not needed for
-  validity; it bounds how far one linearisation moves the path. A
-  subproblem that is infeasible inside it is retried with the radius
-  doubled, up to ``max_trust_radius_m``.
+  validity; it bounds how far one linearisation moves the path.
+- Soft half-spaces: each half-space row has a slack charged
+  ``slack_weight`` per metre (an exact penalty), so a subproblem stays
+  feasible when the linearisation leaves no room (a vehicle guessed
+  inside a ring of others); iterates with slack are never accepted. A
+  subproblem the solver still calls infeasible is retried with the trust
+  radius doubled, up to ``max_trust_radius_m``.
 - Convergence: the largest position change of an iterate is at most
   ``position_tol_m`` and the fuel changes by at most ``fuel_tol_rel``
-  (relative), and the continuous-time checks pass. Once an iterate is
-  feasible, each next subproblem contains it (the half-spaces are tangent
-  at the reference's nearest points), so the fuel never increases.
+  (relative), no slack exceeds ``slack_tol_m``, and the continuous-time
+  checks pass. Once an iterate clears everything, each next subproblem
+  contains it (the half-spaces are tangent at the reference's nearest
+  points), so from then on the fuel does not increase.
 - Margins: obstacles are inflated by ``obstacle_margin_m`` and the
   separation by ``separation_margin_m``, plus the ZOH bulge of each
   interval (`keepout`). If a converged plan still fails the
@@ -79,6 +84,11 @@ class ScpSettings:
         separation_margin_m: added to the required separation, m.
         nudge: lateral nudge of coinciding initial guesses, in units of
             the separation.
+        slack_weight: cost of a metre of half-space slack, (m/s)/m; large
+            enough that the slacks are zero whenever the linearised
+            subproblem is feasible (an exact penalty).
+        slack_tol_m: an iterate with a larger slack is not accepted as
+            converged, m.
     """
 
     max_iterations: int = 40
@@ -89,6 +99,8 @@ class ScpSettings:
     obstacle_margin_m: float = 0.01
     separation_margin_m: float = 0.01
     nudge: float = 0.5
+    slack_weight: float = 1e3
+    slack_tol_m: float = 1e-6
 
 
 @dataclass(frozen=True)
@@ -259,30 +271,63 @@ class _Stack:
         return sp.vstack([eye, -eye]), np.concatenate([ref + radius, radius - ref])
 
     def program(
-        self, keepout: Halfspaces, separation: Halfspaces, refs, radius: float
+        self,
+        keepout: Halfspaces,
+        separation: Halfspaces,
+        refs,
+        radius: float,
+        slack_weight: float,
     ) -> ConeProgram:
-        """The stacked SOCP with these half-spaces and trust region."""
+        """The stacked SOCP with these half-spaces (softened) and trust region.
+
+        Every half-space row has its own slack ``s >= 0`` (``n . r + s >=
+        offset``), charged ``slack_weight`` per metre in the objective, so a
+        subproblem is feasible even when the linearisation leaves no room;
+        the slacks come after the vehicles' variables.
+        """
         (az, bz), (an, bn), (asoc, bsoc) = (
             self.sections[k] for k in ("zero", "nonneg", "soc")
         )
         ak, bk = self._halfspace_rows(keepout)
         asep, bsep = self._halfspace_rows(separation)
         at, bt = self._trust_rows(refs, radius)
-        blocks = [(az, bz), (an, bn), (ak, bk), (asep, bsep), (at, bt), (asoc, bsoc)]
+        n_slack = keepout.size + separation.size
+        eye = sp.identity(n_slack, format="csr")
+
+        def pad(x, slack=None):
+            right = sp.csr_matrix((x.shape[0], n_slack)) if slack is None else slack
+            return sp.hstack([x, right], format="csr")
+
+        blocks = [
+            (pad(az), bz),
+            (pad(an), bn),
+            (pad(ak, -eye[: keepout.size]), bk),
+            (pad(asep, -eye[keepout.size :]), bsep),
+            (pad(at), bt),
+            (pad(sp.csr_matrix((n_slack, az.shape[1])), -eye), np.zeros(n_slack)),
+            (pad(asoc), bsoc),
+        ]
         a = sp.vstack([x for x, _ in blocks], format="csc")
         b = np.concatenate([y for _, y in blocks])
         starts = np.cumsum([0] + [x.shape[0] for x, _ in blocks])
         names = ["base_zero", "base_nonneg", "keepout", "separation", "trust_region"]
-        cones = [Cone.ZERO] + [Cone.NONNEG] * 4
+        names += ["slack"]
+        cones = [Cone.ZERO] + [Cone.NONNEG] * 5
         spans = tuple(
             BlockSpan(nm, cn, int(starts[i]), int(starts[i + 1]), np.zeros(0, int), nm)
             for i, (nm, cn) in enumerate(zip(names, cones, strict=True))
-        ) + (BlockSpan("base_soc", Cone.SOC, int(starts[5]), int(starts[6]),
+        ) + (BlockSpan("base_soc", Cone.SOC, int(starts[6]), int(starts[7]),
                        np.zeros(0, int), "base_soc", 4),)  # fmt: skip
+        q = np.concatenate([self.q, np.full(n_slack, slack_weight)])
         return ConeProgram(
-            P=None, q=self.q, A=a, b=b, n_zero=az.shape[0],
-            n_nonneg=int(starts[5] - starts[1]), soc_dims=self.soc_dims, spans=spans,
+            P=None, q=q, A=a, b=b, n_zero=az.shape[0],
+            n_nonneg=int(starts[6] - starts[1]), soc_dims=self.soc_dims, spans=spans,
         )  # fmt: skip
+
+    def slack(self, z: np.ndarray) -> float:
+        """Largest half-space slack of a stacked solution, m (0 without rows)."""
+        rest = z[self.width * len(self.missions) :]
+        return float(np.max(rest)) if rest.size else 0.0
 
     def split(self, z: np.ndarray) -> list[tuple[Trajectory, np.ndarray]]:
         """Each vehicle's (trajectory, sigma) from the stacked solution."""
@@ -399,7 +444,7 @@ def run_scp(
         keep, sep = keepout_halfspaces(
             missions, refs, fixed, separation, margins, radius * math.sqrt(3)
         )
-        program = stack.program(keep, sep, refs, radius)
+        program = stack.program(keep, sep, refs, radius, s.slack_weight)
         build_s += time.perf_counter() - t0
         sol = solve_clarabel(program)
         solves += 1
@@ -421,8 +466,10 @@ def run_scp(
             float(np.max(np.abs(t.position - r.position)))
             for t, r in zip(trajs, refs, strict=True)
         )
+        slack = stack.slack(sol.z)
         small = (
-            prev_fuel is not None
+            slack <= s.slack_tol_m
+            and prev_fuel is not None
             and step <= s.position_tol_m
             and abs(fuel - prev_fuel) <= s.fuel_tol_rel * abs(fuel)
         )
