@@ -7,7 +7,7 @@ have arrived the gate fixes one start instant, ``lead_s`` wall seconds
 after the last arrival, and every runner ends its wait at that instant, so
 the missions (planned jointly on one time grid) start together.
 
-The instant is kept in wall time (``time.monotonic``, one process), and each
+The instant is kept in wall time (``time.monotonic``, one machine), and each
 runner converts it to its own vehicle's clock with that clock's measured
 rate, so vehicles with different clocks (separate emulators, real vehicles)
 start together as well as vehicles of one emulator.
@@ -21,8 +21,10 @@ segments up.
 from __future__ import annotations
 
 import dataclasses
-import threading
+import math
+import multiprocessing as mp
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -35,36 +37,48 @@ ARRIVED_M = 0.1
 
 
 class StartGate:
-    """Thread-safe: ``members`` runners arrive; then one common start (wall s)."""
+    """Process- and thread-safe: every member arrives; then one common start.
 
-    def __init__(self, members: int, lead_s: float = 0.3):
-        self.members = members
+    The state lives in shared memory of a ``fork`` multiprocessing context,
+    so runners in forked processes (`offboard.swarm_runner`) and in threads
+    share one gate. Create it before forking.
+    """
+
+    def __init__(self, names: Sequence[str], lead_s: float = 0.3):
+        ctx = mp.get_context("fork")
+        self.names = tuple(names)
         self.lead_s = lead_s
-        self._arrived: dict[str, float] = {}
-        self._start_wall: float | None = None
-        self._released: set[str] = set()
-        self._lock = threading.Lock()
+        self._index = {n: k for k, n in enumerate(self.names)}
+        self._arrived = ctx.RawArray("d", [math.nan] * len(self.names))
+        self._start_wall = ctx.RawValue("d", math.nan)
+        self._lock = ctx.Lock()
+        self._released: set[str] = set()  # per process: its own runners
 
     def arrive(self, name: str) -> None:
         """``name``'s vehicle hovers at its start (repeat calls are harmless)."""
+        k = self._index[name]
         with self._lock:
-            if name in self._arrived or self._start_wall is not None:
+            if not math.isnan(self._arrived[k]):
                 return
-            self._arrived[name] = time.monotonic()
-            if len(self._arrived) == self.members:
-                self._start_wall = max(self._arrived.values()) + self.lead_s
+            self._arrived[k] = time.monotonic()
+            walls = list(self._arrived)
+            if not any(math.isnan(w) for w in walls):
+                self._start_wall.value = max(walls) + self.lead_s
 
     @property
     def arrived(self) -> tuple[str, ...]:
         """The names that have arrived, in order of arrival."""
         with self._lock:
-            return tuple(self._arrived)
+            walls = list(self._arrived)
+        done = [(w, n) for w, n in zip(walls, self.names, strict=True) if w == w]
+        return tuple(n for _, n in sorted(done))
 
     @property
     def start_wall(self) -> float | None:
         """The common start (``time.monotonic`` s), once everyone has arrived."""
         with self._lock:
-            return self._start_wall
+            start = self._start_wall.value
+        return None if math.isnan(start) else start
 
     def step(
         self,

@@ -3,7 +3,8 @@
 Every runner reports, each setpoint tick, its vehicle time, the segment it
 flies and the estimated position (the motion-capture estimate the vehicle
 streams, fused by the runner's filter); the swarm runner stamps it with the
-wall clock (`Tracks`). Vehicles may run on different clocks (separate
+wall clock (`Tracks`; ``time.monotonic`` is one clock for every process
+of the machine). Vehicles may run on different clocks (separate
 emulators, real vehicles), so each vehicle's vehicle time is mapped onto
 the shared wall clock by a least-squares line ``wall = a + b t`` (the
 wall stamps jitter with thread scheduling; the vehicle time of the
@@ -46,6 +47,16 @@ class Tracks:
         row = (time.monotonic(), float(t), segment, np.array(position_world, float))
         with self._lock:
             self._rows[name].append(row)
+
+    def rows(self, name: str) -> list[tuple[float, float, str, np.ndarray]]:
+        """``name``'s samples so far (to send from a runner process)."""
+        with self._lock:
+            return list(self._rows[name])
+
+    def extend(self, name: str, rows) -> None:
+        """Add samples of ``name`` recorded elsewhere (a runner process)."""
+        with self._lock:
+            self._rows[name] += list(rows)
 
     def series(self, name: str) -> tuple[np.ndarray, list[str], np.ndarray]:
         """``name``'s samples: times on the common clock (s), segments, positions."""
@@ -117,7 +128,12 @@ def separation(tracks: Tracks) -> dict[str, object]:
     names = tracks.names
     series = [tracks.series(n) for n in names]
     if any(len(s[0]) < 2 for s in series):
-        return {"mission": NONE.as_dict(), "airborne": NONE.as_dict()}
+        none = NONE.as_dict()
+        return {
+            "mission": none,
+            "airborne": none,
+            "mission_start_skew_wall_s": math.nan,
+        }
     mission = closest_approach(names, series, *_window(series, ("mission",)))
     airborne = closest_approach(names, series, *_window(series, AIRBORNE))
     starts = []

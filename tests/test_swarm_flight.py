@@ -1,0 +1,125 @@
+"""``offboard swarm``: four vehicles of one fleet SITL, planned jointly, flown together.
+
+The fleet emulator runs as a subprocess (``sitl --vehicles 4``, a port each)
+at SPEED; the swarm runner flies one runner process per vehicle over real
+UDP on loopback.
+"""
+
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import pytest
+from processes import stop
+
+from offboard.swarm_runner import SwarmConfig, SwarmFlight
+
+pytestmark = pytest.mark.timeout(120)
+SPEED = 2.0
+"""Four runner processes and the fleet share 2 cores: 2x, not 3x."""
+
+
+def _sitl(links, starts, sysid: int = 1) -> subprocess.Popen:
+    """A fleet on ``links`` (ids 1..M), or one vehicle with ``sysid``."""
+    flat = [f"{c:g}" for s in starts for c in (s[0], s[1], 0.0)]
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
+           "--speed", str(SPEED), "--start", *flat, "--seed", "1"]  # fmt: skip
+    if len(links) > 1:
+        cmd += ["--vehicles", str(len(links)), "--links", *links]
+    else:
+        cmd += ["--link", links[0], "--sysid", str(sysid)]
+    log = tempfile.TemporaryFile(mode="w+")
+    process = subprocess.Popen(cmd, stderr=log, text=True)
+    process.log = log  # type: ignore[attr-defined]
+    return process
+
+
+def _log(process: subprocess.Popen) -> str:
+    process.log.seek(0)  # type: ignore[attr-defined]
+    return process.log.read()  # type: ignore[attr-defined]
+
+
+@contextmanager
+def swarm_flight(swarm: str, **config) -> Iterator[SwarmFlight]:
+    """A swarm flight bound to loopback ports; its links closed at the end."""
+    lines: list[str] = []
+    flight = SwarmFlight(
+        SwarmConfig(swarm=swarm, connect=("udpin:127.0.0.1:0",) * 4, **config),
+        progress=lines.append,
+    )
+    flight.lines = lines  # type: ignore[attr-defined]
+    try:
+        yield flight
+    finally:
+        flight.close()
+
+
+def _links(flight: SwarmFlight) -> list[str]:
+    return [f"udpout:127.0.0.1:{r.link.local_address[1]}" for r in flight.runners]
+
+
+def test_swap4_flies_together_and_keeps_its_separation():
+    """All four complete; flown separation >= required; missions start together."""
+    with swarm_flight("swap4") as flight:
+        starts = [m.start_position for m in flight.swarm.missions]
+        sitl = _sitl(_links(flight), starts)
+        try:
+            summary = flight.run()
+        finally:
+            stop(sitl)
+    log = _log(sitl)
+    per = summary["per_vehicle"]
+    assert summary["outcome"] == "completed", (summary["reason"], per)
+    assert all(per[n]["outcome"] == "completed" for n in flight.swarm.vehicle_names)
+    assert "contact:" not in log  # no collision
+    sep = summary["separation"]
+    required = flight.swarm.min_separation_m
+    planned = summary["planner"]["min_separation_planned_m"]
+    assert planned >= required + 0.05 - 1e-3  # planned with the margin
+    assert summary["min_separation_flown_m"] >= required
+    assert abs(summary["min_separation_flown_m"] - planned) < 0.05
+    assert sep["mission"]["window_s"] > 0.9 * 6.0 / SPEED  # the whole mission
+    assert sep["mission_start_skew_wall_s"] < 0.05
+    for name in flight.swarm.vehicle_names:
+        assert per[name]["segments"] == [
+            "takeoff", "wait", "mission", "hold", "land", "touchdown"
+        ]  # fmt: skip
+        assert summary["tracking_rms_m"][name] < 0.05
+        assert per[name]["final_error_m"] < 0.05
+    assert any("swarm start at" in line for line in flight.lines)
+
+
+def test_one_vehicle_lost_the_others_land():
+    """cf4's emulator dies while the swarm assembles: cf1-cf3 land and disarm."""
+    with swarm_flight("swap4", start_timeout_s=60.0) as flight:
+        starts = [m.start_position for m in flight.swarm.missions]
+        links = _links(flight)
+        fleet = _sitl(links[:3], starts[:3])
+        lone = _sitl(links[3:], starts[3:], sysid=4)
+        try:
+            import threading
+
+            out: dict = {}
+            thread = threading.Thread(target=lambda: out.update(flight.run()))
+            thread.start()
+            while not any("cf4: armed" in line for line in flight.lines):
+                assert thread.is_alive()
+                thread.join(timeout=0.05)
+            thread.join(timeout=1.0 / SPEED)  # cf4 climbs
+            lone.kill()
+            thread.join(timeout=60)
+            assert not thread.is_alive()
+        finally:
+            stop(fleet)
+            stop(lone)
+    per = out["per_vehicle"]
+    assert per["cf4"]["outcome"] == "telemetry_lost"
+    assert out["outcome"] == "failed" and out["reason"].startswith("cf4 ended")
+    for name in ("cf1", "cf2", "cf3"):
+        assert per[name]["outcome"] == "interrupted", per[name]
+        assert "landed and disarmed" in per[name]["reason"]
+    log = _log(fleet)
+    for k in (1, 2, 3):
+        assert f"vehicle {k}: disarmed" in log
