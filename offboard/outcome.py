@@ -33,6 +33,8 @@ class Outcome(enum.Enum):
     REPLAN_FAILED = "replan_failed"
     """In-flight replanning was rejected too often in a row (``--replan``): the
     runner held where the vehicle was, landed and disarmed."""
+    TAKEN_OVER = "taken_over"
+    """Found flying (a runner restarted mid-flight): took it over, landed, disarmed."""
     DISARM_FAILED = "disarm_failed"
     """Landed, but the vehicle did not disarm within the deadline."""
 

@@ -54,6 +54,7 @@ from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.replanner import ReplanSettings
 from offboard.start_gate import hold_at_start
 from offboard.swarm_member import SwarmMember
+from offboard.takeover import airborne, take_over
 from offboard.target import TargetSource
 from offboard.thrust_map import load_thrust_map
 from offboard.vehicle_state import VehicleState
@@ -139,6 +140,7 @@ class Runner:
         self.link = UdpLink(config.connect, Codec(OWN_SYSID, OWN_COMPID, signing),
                             self._tlog)  # fmt: skip
         self.rejections = Rejections(self.progress)
+        self._takeover = False
         self.state = VehicleState(config.sysid, self.rejections)
         self.observer = VelocityObserver(ObserverParams())
         self.log = FlightLog(self.mission.name, config.profile)
@@ -180,7 +182,10 @@ class Runner:
             self.link.close()
             if self._tlog is not None:
                 self._tlog.close()
+        if outcome is Outcome.COMPLETED and self._takeover:
+            outcome = Outcome.TAKEN_OVER
         summary = self.log.summary(outcome)
+        summary["takeover"] = self._takeover
         if self.replanning is not None:
             summary["replan"] = self.replanning.summary()
         summary["rejected"] = self._rejected()
@@ -230,6 +235,9 @@ class Runner:
             Outcome.PREFLIGHT_FAILED,
             "no converged motion-capture estimate",
         )
+        if airborne(self.state):  # a restarted runner: land what is flying
+            self._takeover = True
+            return
         est = self.observer.estimate(self._now())
         ground = self._ground_position(est.position_world)
         try:
@@ -318,6 +326,8 @@ class Runner:
         )
 
     def _enter_offboard_and_arm(self) -> None:
+        if self._takeover:
+            return take_over(self)  # never arms
         idle = lambda t: self.guidance.idle(self._yaw())  # noqa: E731
         self._tick_until(lambda t: False, self.config.prestream_s, None, "", idle)
         self._command_until(
