@@ -41,6 +41,7 @@ from offboard.planning.scp import ScpStats
 from offboard.planning.swarm_planner import METHODS, plan_swarm
 from offboard.replanning.replanner import Arrival, ReplanSettings
 from offboard.runner import FlyConfig, Runner
+from offboard.swarm_cli import add_swarm_parser, run_swarm
 from offboard.swarm_file import is_swarm_file, load_swarm
 from offboard.thrust_map import thrust_map_names
 from protocol.errors import ProtocolError
@@ -68,6 +69,7 @@ def _parser() -> argparse.ArgumentParser:
         "--method", choices=METHODS, default="stacked", help="swarm files: how"
     )
     _fly_parser(sub)
+    add_swarm_parser(sub)
     d = sub.add_parser("demo", help="fly a shipped mission on the embedded SITL")
     d.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
     d.add_argument("--mission", default="table_4_2", help="shipped mission name")
@@ -380,6 +382,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run_plan(args)
     if args.command == "fly":
         return run_fly(args)
+    if args.command == "swarm":
+        return run_swarm(args)
     if args.command == "demo":
         return run_demo_command(args)
     if args.command == "report":
