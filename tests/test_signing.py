@@ -37,6 +37,7 @@ from protocol.modes import BaseMode, mode_name
 from protocol.signing import SigningConfig, write_signing_key
 from sitl.cli import main as sitl_main
 
+pytestmark = pytest.mark.timeout(90)
 ARM, SET_MODE, LAND = 400, 176, 21
 OFFBOARD, AUTO_LAND = (1.0, 6.0, 0.0), (1.0, 4.0, 6.0)  # param1..3 of DO_SET_MODE
 

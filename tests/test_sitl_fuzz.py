@@ -39,6 +39,7 @@ STATE_CHANGING_IDS = {23, 75, 76, 82}  # PARAM_SET, COMMAND_INT/LONG, SET_ATT_TA
 GCS = Codec(245, 190)
 SPOOF = Codec(1, 1)  # claims to be the vehicle itself
 
+pytestmark = pytest.mark.timeout(60)
 NAN, INF = float("nan"), float("inf")
 non_finite = st.sampled_from([NAN, INF, -INF])
 

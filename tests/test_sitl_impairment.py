@@ -11,6 +11,7 @@ from protocol.messages import AttitudeQuaternion, Odometry, Ping
 from sitl.cli import main as sitl_main
 from sitl.impairment import REORDER_HOLD_S, Impairment, ImpairmentConfig
 
+pytestmark = pytest.mark.timeout(60)
 N = 20_000
 SPACING_S = 0.001
 
