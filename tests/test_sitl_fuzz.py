@@ -223,3 +223,24 @@ def test_hostile_datagrams_neither_crash_nor_stall_nor_change_the_vehicle():
                    "bad_command", "bad_param", "other_system", "own_system",
                    "unknown_message"):  # fmt: skip
         assert counts.get(reason, 0) > 0, (reason, counts)
+
+
+def test_rejection_log_tells_each_reason_once_then_rate_limited_summaries():
+    """First occurrence per reason at once; then one summary per period; quiet ones."""
+    from sitl.rejections import RejectionLog
+
+    log = RejectionLog(period_s=5.0)
+    codec, server = {"bad_crc": 1}, {"other_system": 3}
+    assert log.update(0.0, codec, server) == [
+        "rejected bad_crc: a frame with a wrong checksum"
+    ]
+    codec["bad_crc"] = 50
+    assert [log.update(t / 10, codec, server) for t in range(1, 50)] == [[]] * 49
+    assert log.update(5.0, codec, server) == ["rejected: bad_crc=50 other_system=3"]
+    assert log.update(20.0, codec, server) == []  # nothing new: nothing said
+    server["other_system"] = 1000  # normal traffic for another vehicle
+    assert log.update(30.0, codec, server) == []
+    server["bad_command"] = 1
+    assert log.update(30.1, codec, server) == [
+        "rejected bad_command: a command with non-finite or out-of-range parameters"
+    ]
