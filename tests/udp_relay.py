@@ -4,7 +4,9 @@ The SITL sends to the relay (``udpout:127.0.0.1:<relay.port>``), the relay
 forwards to the runner from the same socket and passes the runner's
 replies back, so an injected datagram reaches the runner from the very
 address its vehicle speaks from: it cannot be told apart by address and
-goes through the whole decode and belief path. The relay also follows the
+goes through the whole decode and belief path. ``inject_to_sitl`` reaches
+the SITL (whose udpout socket is connected to the relay) from its runner's
+address the same way. The relay also follows the
 vehicle's time (ATTITUDE stamps), for hostile frames with believable
 stamps. One thread; ``close`` stops it and closes the socket.
 """
@@ -32,6 +34,7 @@ class Relay:
         self.vehicle_t = 0.0
         self.forwarded = 0
         self.injected = 0
+        self.injected_to_sitl = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
         self._thread.start()
@@ -44,6 +47,16 @@ class Relay:
         except OSError:  # a full buffer drops it, as a real flood would
             pass
 
+    def inject_to_sitl(self, data: bytes) -> None:
+        """Send ``data`` to the SITL as if the runner had sent it."""
+        if self._sitl is None:
+            return
+        try:
+            self.sock.sendto(data, self._sitl)
+            self.injected_to_sitl += 1
+        except OSError:
+            pass
+
     def _loop(self) -> None:
         while not self._stop.is_set():
             if not select.select([self.sock], [], [], 0.02)[0]:
@@ -52,16 +65,22 @@ class Relay:
                 data, addr = self.sock.recvfrom(65_535)
             except OSError:
                 continue
-            if addr[:2] == self._runner:
-                if self._sitl is not None:
-                    self.sock.sendto(data, self._sitl)
+            try:
+                self._forward(data, addr[:2])
+            except OSError:  # ICMP port unreachable of an earlier datagram
                 continue
-            self._sitl = addr[:2]
-            self.sock.sendto(data, self._runner)
-            self.forwarded += 1
-            for rx in self._codec.decode(data):
-                if isinstance(rx.message, Attitude):
-                    self.vehicle_t = rx.message.time_boot_ms * 1e-3
+
+    def _forward(self, data: bytes, addr: tuple[str, int]) -> None:
+        if addr == self._runner:
+            if self._sitl is not None:
+                self.sock.sendto(data, self._sitl)
+            return
+        self._sitl = addr
+        self.sock.sendto(data, self._runner)
+        self.forwarded += 1
+        for rx in self._codec.decode(data):
+            if isinstance(rx.message, Attitude):
+                self.vehicle_t = rx.message.time_boot_ms * 1e-3
 
     def close(self) -> None:
         """Stop forwarding and close the socket."""
