@@ -63,7 +63,17 @@ def run_demo(
     progress: Callable[[str], None] = print,
     stop: threading.Event | None = None,
 ) -> tuple[Outcome, list[Path]]:
-    """Fly ``mission`` on a fresh SITL; the outcome and every file written."""
+    """Fly ``mission`` on a fresh SITL; the outcome and every file written.
+
+    A swarm file (``[[vehicles]]``, e.g. ``swap4``) flies on the fleet SITL
+    instead (`offboard.swarm_demo`).
+    """
+    from offboard.swarm_file import is_swarm_file
+
+    if is_swarm_file(mission):
+        from offboard.swarm_demo import run_swarm_demo
+
+        return run_swarm_demo(out, mission, speed, progress, stop)
     out.mkdir(parents=True, exist_ok=True)
     config = FlyConfig(
         mission=mission, connect="udpin:127.0.0.1:0", profile=DEMO_PROFILE,

@@ -49,7 +49,7 @@ from offboard.start_gate import StartGate
 from offboard.swarm import Swarm
 from offboard.swarm_file import load_swarm
 from offboard.swarm_member import SwarmMember
-from offboard.swarm_summary import Tracks, separation
+from offboard.swarm_summary import SwarmPaths, Tracks, separation, swarm_paths
 
 SUPERVISE_S = 0.05
 """How often the supervisor looks at the runners, wall s."""
@@ -67,6 +67,9 @@ class SwarmConfig:
     sysids: tuple[int, ...] | None = None
     rate_hz: float = 100.0
     tlog_dir: Path | None = None
+    record_dir: Path | None = None
+    """Write ``flight-<name>.rrd`` per vehicle (the single-flight layout) and
+    ``swarm.rrd`` (every vehicle under ``/vehicles/<name>``) here."""
     separation_margin_m: float = 0.05
     """Planned with this much more than the swarm's minimum separation, m (the
     vehicles track their plans to about 1-2 cm; the margin keeps the flown
@@ -147,6 +150,7 @@ class SwarmFlight:
         self.plan_info: dict[str, object] = {"method": "given"}
         if plans is None:
             plans, self.plan_info = plan_flown_swarm(self.swarm, config, base)
+        self.plans = tuple(plans)
         self.gate = StartGate(names)
         self._lines: mp.SimpleQueue = mp.get_context("fork").SimpleQueue()
         """The runner processes' progress lines, relayed to ``progress``."""
@@ -221,9 +225,19 @@ class SwarmFlight:
             self.progress(self._lines.get())
 
     def _fly_one(self, runner: Runner, conn: Connection) -> None:
-        """In the runner's process: fly, then send the summary and the track."""
-        summary = runner.run()
+        """In the runner's process: fly, then send the summary and the track.
+
+        The vehicle's recorder is opened here, after the fork (a recorder
+        runs threads, which a fork does not copy).
+        """
         name = runner.member.name  # type: ignore[union-attr]
+        if self.config.record_dir is not None:
+            from offboard.recording import FlightRecorder
+
+            runner.recorder = FlightRecorder(
+                self.config.record_dir / f"flight-{name}.rrd"
+            )
+        summary = runner.run()
         conn.send((summary, self.tracks.rows(name)))
         conn.close()
 
@@ -255,7 +269,7 @@ class SwarmFlight:
         per = {n: summaries.get(n, {"outcome": "no_summary"}) for n in names}
         completed = all(s["outcome"] == Outcome.COMPLETED.value for s in per.values())
         sep = separation(self.tracks)
-        return {
+        summary = {
             "outcome": "completed" if completed else "failed",
             "reason": reason,
             "swarm": self.swarm.name,
@@ -272,6 +286,22 @@ class SwarmFlight:
             },
             "per_vehicle": per,
         }
+        if self.config.record_dir is not None:
+            summary["recording"] = str(self.record(self.config.record_dir, summary))
+        return summary
+
+    def paths(self) -> SwarmPaths:
+        """The flight's planned and flown paths on the common clock."""
+        return swarm_paths(self.tracks, self.plans)
+
+    def record(self, out_dir: Path, summary: dict[str, object]) -> Path:
+        """Write ``swarm.rrd`` into ``out_dir``: every vehicle under its own path."""
+        from offboard.recording import record_swarm
+
+        m = self.swarm.missions[0]
+        room = (m.room_lower, m.room_upper)
+        return record_swarm(out_dir / "swarm.rrd", self.paths(), room,
+                            self.swarm.min_separation_m, summary)  # fmt: skip
 
 
 def swarm_exit_code(summary: dict[str, object]) -> int:

@@ -7,8 +7,10 @@ wall clock (`Tracks`; ``time.monotonic`` is one clock for every process
 of the machine). Vehicles may run on different clocks (separate
 emulators, real vehicles), so each vehicle's vehicle time is mapped onto
 the shared wall clock by a least-squares line ``wall = a + b t`` (the
-wall stamps jitter with thread scheduling; the vehicle time of the
-estimate does not), and all positions are interpolated onto one grid.
+wall stamps jitter with process scheduling; the vehicle time of the
+estimate does not) and from there onto the first vehicle's clock, so
+times and durations are vehicle seconds; all positions are interpolated
+onto one grid.
 
 `separation` gives the minimum distance between any two vehicle centres
 over the window where every vehicle flies its ``mission`` segment (what
@@ -27,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 GRID_S = 0.005
-"""Spacing of the common time grid, wall s."""
+"""Spacing of the common time grid, s."""
 AIRBORNE = ("wait", "mission", "hold")
 """Segments in which every vehicle is at flight altitude."""
 
@@ -58,16 +60,28 @@ class Tracks:
         with self._lock:
             self._rows[name] += list(rows)
 
-    def series(self, name: str) -> tuple[np.ndarray, list[str], np.ndarray]:
-        """``name``'s samples: times on the common clock (s), segments, positions."""
+    def _wall_fit(self, name: str) -> tuple[float, float] | None:
+        """``(a, b)`` of ``wall = a + b t`` for ``name``'s vehicle time t."""
         with self._lock:
             rows = list(self._rows[name])
         if len(rows) < 2:
+            return None
+        b, a = np.polyfit([r[1] for r in rows], [r[0] for r in rows], 1)
+        return float(a), float(b)
+
+    def series(self, name: str) -> tuple[np.ndarray, list[str], np.ndarray]:
+        """``name``'s samples: common-clock times (s), segments, positions (m).
+
+        The common clock is the first vehicle's vehicle time.
+        """
+        with self._lock:
+            rows = list(self._rows[name])
+        own, ref = self._wall_fit(name), self._wall_fit(self.names[0])
+        if own is None or ref is None:
             return np.zeros(0), [], np.zeros((0, 3))
-        wall = np.array([r[0] for r in rows])
-        t = np.array([r[1] for r in rows])
-        b, a = np.polyfit(t, wall, 1)
-        return a + b * t, [r[2] for r in rows], np.stack([r[3] for r in rows])
+        wall = own[0] + own[1] * np.array([r[1] for r in rows])
+        times = (wall - ref[0]) / ref[1]
+        return times, [r[2] for r in rows], np.stack([r[3] for r in rows])
 
 
 @dataclass(frozen=True)
@@ -132,7 +146,7 @@ def separation(tracks: Tracks) -> dict[str, object]:
         return {
             "mission": none,
             "airborne": none,
-            "mission_start_skew_wall_s": math.nan,
+            "mission_start_skew_s": math.nan,
         }
     mission = closest_approach(names, series, *_window(series, ("mission",)))
     airborne = closest_approach(names, series, *_window(series, AIRBORNE))
@@ -144,5 +158,45 @@ def separation(tracks: Tracks) -> dict[str, object]:
     return {
         "mission": mission.as_dict(t0),
         "airborne": airborne.as_dict(t0),
-        "mission_start_skew_wall_s": skew,
+        "mission_start_skew_s": skew,
     }
+
+
+@dataclass(frozen=True)
+class SwarmPaths:
+    """Planned and flown positions per vehicle, s from the swarm's mission start.
+
+    ``planned[name]`` and ``flown[name]`` are ``(t_s, position_world_m)``;
+    ``separation`` is ``(t_s, min_distance_m)`` over the time all vehicles
+    are airborne (any two vehicles' closest distance at each instant).
+    """
+
+    names: tuple[str, ...]
+    planned: dict[str, tuple[np.ndarray, np.ndarray]]
+    flown: dict[str, tuple[np.ndarray, np.ndarray]]
+    separation: tuple[np.ndarray, np.ndarray]
+
+
+def swarm_paths(tracks: Tracks, plans: Sequence, step: float = 0.02) -> SwarmPaths:
+    """The flight's paths from ``tracks`` and the mission ``plans`` (one each)."""
+    names = tracks.names
+    series = [tracks.series(n) for n in names]
+    starts = [times[segs.index("mission")] if "mission" in segs else math.nan
+              for times, segs, _ in series]  # fmt: skip
+    t0 = np.nanmin(starts) if not all(math.isnan(s) for s in starts) else 0.0
+    planned, flown = {}, {}
+    for name, plan, start, (times, _, pos) in zip(
+        names, plans, starts, series, strict=True
+    ):
+        tau = np.linspace(0.0, plan.tf, 200)
+        offset = (start if math.isfinite(start) else t0) - t0
+        planned[name] = (offset + tau, plan.sample(tau)[0])
+        flown[name] = (times - t0, pos)
+    lo, hi = _window(series, AIRBORNE) if all(len(s[0]) > 1 for s in series) else (0, 0)
+    grid = np.arange(lo, hi, step) if hi > lo else np.zeros(0)
+    dmin = np.full(len(grid), np.inf)
+    at = [np.stack([np.interp(grid, t, p[:, k]) for k in range(3)], axis=1)
+          for t, _, p in series]  # fmt: skip
+    for i, j in itertools.combinations(range(len(names)), 2):
+        dmin = np.minimum(dmin, np.linalg.norm(at[i] - at[j], axis=1))
+    return SwarmPaths(names, planned, flown, (grid - t0, dmin))

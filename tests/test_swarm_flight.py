@@ -2,9 +2,10 @@
 
 The fleet emulator runs as a subprocess (``sitl --vehicles 4``, a port each)
 at SPEED; the swarm runner flies one runner process per vehicle over real
-UDP on loopback.
+UDP on loopback (the swap through the demo, which writes every file too).
 """
 
+import json
 import subprocess
 import sys
 import tempfile
@@ -14,11 +15,16 @@ from contextlib import contextmanager
 import pytest
 from processes import stop
 
+from offboard.demo import run_demo
+from offboard.recording import read_recording, recording_entity_paths
+from offboard.swarm_file import load_swarm
 from offboard.swarm_runner import SwarmConfig, SwarmFlight
 
 pytestmark = pytest.mark.timeout(120)
-SPEED = 2.0
-"""Four runner processes and the fleet share 2 cores: 2x, not 3x."""
+SPEED = 1.0
+"""Real time: four runner processes (about 1 ms of CPU per setpoint each)
+and the fleet share 2 cores with everything else; at 2x a busy machine
+starves a setpoint stream past the vehicles' 0.4 s offboard-loss timeout."""
 
 
 def _sitl(links, starts, sysid: int = 1) -> subprocess.Popen:
@@ -60,35 +66,43 @@ def _links(flight: SwarmFlight) -> list[str]:
     return [f"udpout:127.0.0.1:{r.link.local_address[1]}" for r in flight.runners]
 
 
-def test_swap4_flies_together_and_keeps_its_separation():
-    """All four complete; flown separation >= required; missions start together."""
-    with swarm_flight("swap4") as flight:
-        starts = [m.start_position for m in flight.swarm.missions]
-        sitl = _sitl(_links(flight), starts)
-        try:
-            summary = flight.run()
-        finally:
-            stop(sitl)
-    log = _log(sitl)
+def test_swap4_demo_flies_together_keeps_its_separation_and_records_all(tmp_path):
+    """``offboard demo --mission swap4``: all complete, flown separation >= required.
+
+    The missions start together, every vehicle tracks its plan, and the
+    recordings hold every vehicle (the swarm's under ``/vehicles/<name>``).
+    """
+    out = tmp_path
+    outcome, files = run_demo(out, "swap4", speed=SPEED, progress=lambda _: None)
+    summary = json.loads((out / "summary.json").read_text())
+    swarm = load_swarm("swap4")
     per = summary["per_vehicle"]
-    assert summary["outcome"] == "completed", (summary["reason"], per)
-    assert all(per[n]["outcome"] == "completed" for n in flight.swarm.vehicle_names)
-    assert "contact:" not in log  # no collision
+    assert outcome.value == "completed", (summary["reason"], per)
+    assert all(per[n]["outcome"] == "completed" for n in swarm.vehicle_names)
+    assert "contact:" not in (out / "sitl.log").read_text()  # no collision
     sep = summary["separation"]
-    required = flight.swarm.min_separation_m
+    required = swarm.min_separation_m
     planned = summary["planner"]["min_separation_planned_m"]
     assert planned >= required + 0.05 - 1e-3  # planned with the margin
     assert summary["min_separation_flown_m"] >= required
     assert abs(summary["min_separation_flown_m"] - planned) < 0.05
-    assert sep["mission"]["window_s"] > 0.9 * 6.0 / SPEED  # the whole mission
-    assert sep["mission_start_skew_wall_s"] < 0.05
-    for name in flight.swarm.vehicle_names:
+    assert sep["mission"]["window_s"] > 0.95 * 6.0  # the whole mission, vehicle s
+    assert sep["mission_start_skew_s"] < 0.05  # a few ticks
+    for name in swarm.vehicle_names:
         assert per[name]["segments"] == [
             "takeoff", "wait", "mission", "hold", "land", "touchdown"
         ]  # fmt: skip
         assert summary["tracking_rms_m"][name] < 0.05
         assert per[name]["final_error_m"] < 0.05
-    assert any("swarm start at" in line for line in flight.lines)
+        rec = read_recording(out / f"flight-{name}.rrd")
+        assert rec.outcome is not None and rec.outcome["outcome"] == "completed"
+    entities = recording_entity_paths(out / "swarm.rrd")
+    for name in swarm.vehicle_names:
+        for part in ("plan", "flown", "position"):
+            assert f"/vehicles/{name}/{part}" in entities
+    assert "/series/separation/flown" in entities
+    assert out / "figures" / "swarm_plan_view.png" in files
+    assert all(f.stat().st_size > 0 for f in files)
 
 
 def test_one_vehicle_lost_the_others_land():
