@@ -69,6 +69,14 @@ def fleet_config_from_args(a: argparse.Namespace) -> FleetConfig:
         ValueError: a per-vehicle list of the wrong length, or bad values.
     """
     m = a.vehicles
+    faults = {"--loss": a.loss, "--latency": a.latency, "--jitter": a.jitter,
+              "--duplicate": a.duplicate, "--reorder": a.reorder,
+              "--outage": a.outage, "--mocap-outage": a.mocap_outage,
+              "--tlog": a.tlog, "--attitude-noise": a.attitude_noise}  # fmt: skip
+    given = [name for name, value in faults.items() if value]
+    if given:
+        raise ValueError(f"{', '.join(given)}: not supported with --vehicles {m} "
+                         "(a single-vehicle option)")  # fmt: skip
     if len(a.start) != 3 * m:
         raise ValueError(f"--start has {len(a.start)} numbers: expected X Y Z for "
                          f"each of the {m} vehicles ({3 * m})")  # fmt: skip

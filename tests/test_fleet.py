@@ -142,3 +142,21 @@ def test_cli_fleet_on_one_link_routes_by_id_and_reports_ground_contact():
         stderr = log.read()
         log.close()
     assert "contact: vehicles 1 and 2 at 0.100 m: both crashed" in stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--start", "0", "0", "0"], "--start has 3 numbers: expected X Y Z for each"),
+        (["--start", *"0 0 0 1 0 0".split(), "--links", "udpout:127.0.0.1:1"],
+         "--links has 1 values: expected one per vehicle (2)"),
+        (["--start", *"0 0 0 1 0 0".split(), "--loss", "0.1"],
+         "--loss: not supported with --vehicles 2"),
+    ],
+)  # fmt: skip
+def test_fleet_cli_refuses_bad_input(argv, message, capsys):
+    """Exit 2 with the option named; nothing silently ignored."""
+    from sitl.cli import main
+
+    assert main(["--vehicles", "2", "--duration", "0", *argv]) == 2
+    assert message in capsys.readouterr().err
