@@ -186,7 +186,7 @@ def test_fuzzed_flight_completes_unaffected():
         stop.set()
         if "relay" in holder:
             holder["relay"].close()
-    assert out["outcome"] == "completed", out["reason"]
+    assert out["outcome"] == "completed", (out["reason"], flight.log[-30:])
     assert out["tracking_rms_m"] < 0.15 and out["final_error_m"] < 0.05
     assert peer == ("127.0.0.1", relay.port)  # the stranger redirected nothing
     assert relay.injected > 10_000 and stranger_sent[0] > 1000
