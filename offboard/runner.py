@@ -7,6 +7,8 @@ Phases, each with a deadline (vehicle seconds unless said otherwise):
 2. preflight: fresh telemetry, the estimator converged on motion capture,
    and the vehicle on the ground below the mission's start (then a take-off
    is planned) or hovering near the start; the whole flight is planned.
+   A vehicle found armed and in the air (a runner restarted mid-flight) is
+   taken over instead and landed (`offboard.takeover`); it is never armed.
 3. pre-stream: idle setpoints (level, zero thrust) for ``prestream_s``;
    then OFFBOARD is requested (retried every 0.5 s) and the vehicle armed.
 4. fly: take-off, mission, hold, landing and touchdown (`offboard.flight_plan`)
@@ -19,6 +21,9 @@ position error beyond ``tracking_limit_m`` -- end the flight with a named
 the vehicle's own failsafe (its offboard-loss landing) takes over; the
 runner never resumes. Ctrl-C (``stop`` set) in flight plans a landing from
 the current state and flies it before exiting (outcome INTERRUPTED).
+Input that must not be believed is refused and counted
+(`offboard.vehicle_state`, `offboard.rejections`); once the vehicle is
+heard, a listening link talks to its address only.
 """
 
 from __future__ import annotations
