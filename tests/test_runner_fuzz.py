@@ -201,3 +201,39 @@ def test_fuzzed_flight_completes_unaffected():
     print(f"fuzzed flight: {relay.injected} hostile datagrams, rms "
           f"{1e3 * out['tracking_rms_m']:.1f} mm, rejected {rejected}")  # fmt: skip
     assert np.isfinite(out["flight_time_s"])
+
+
+def test_a_pinned_link_hears_its_peer_only():
+    """After pin_peer a stranger's valid frames never arrive nor redirect."""
+    beat = Heartbeat(type=2, autopilot=12, base_mode=0, custom_mode=0,
+                     system_status=3)  # fmt: skip
+    with (
+        UdpLink("udpin:127.0.0.1:0", Codec(245, 191)) as runner,
+        UdpLink(f"udpout:127.0.0.1:{runner.local_address[1]}", Codec(1, 1)) as vehicle,
+        UdpLink(f"udpout:127.0.0.1:{runner.local_address[1]}", Codec(9, 1)) as other,
+    ):
+        vehicle.send(beat)
+        assert [rx.src_system for rx in runner.recv(1.0)] == [1]
+        runner.pin_peer(runner.peer_address(1, 1))
+        other.send(beat)
+        vehicle.send(beat)
+        got = runner.recv(1.0) + runner.recv(0.2)
+        assert [rx.src_system for rx in got] == [1]
+        assert runner.peer == vehicle.local_address
+
+
+def test_reordered_frames_are_not_counted_as_lost():
+    codec = Codec(1, 1)
+    encoded = [codec.encode(Heartbeat(type=2, autopilot=12, base_mode=0,
+                                       custom_mode=0, system_status=3))
+               for _ in range(6)]  # fmt: skip
+    with (
+        UdpLink("udpin:127.0.0.1:0", Codec(245, 191)) as runner,
+        UdpLink(f"udpout:127.0.0.1:{runner.local_address[1]}", Codec(1, 1)) as sender,
+    ):
+        for k in (0, 2, 1, 3, 5):  # 1 late, 4 lost
+            sender.send_raw(encoded[k])
+        got = []
+        while len(got) < 5:
+            got += runner.recv(1.0)
+        assert runner.stats().peers[(1, 1)].lost == 1
