@@ -30,7 +30,8 @@ from offboard.swarm_runner import SwarmConfig, SwarmFlight
 DEMO_PROFILE = "cf1-2014"
 
 
-def _start_fleet(flight: SwarmFlight, speed: float, log: Path) -> subprocess.Popen:
+def start_fleet(flight: SwarmFlight, speed: float, log: Path) -> subprocess.Popen:
+    """The fleet SITL for ``flight``: a vehicle per runner, below its start."""
     links = [f"udpout:127.0.0.1:{r.link.local_address[1]}" for r in flight.runners]
     starts = [f"{c:g}" for m in flight.swarm.missions
               for c in (m.start_position[0], m.start_position[1], 0.0)]  # fmt: skip
@@ -67,7 +68,7 @@ def run_swarm_demo(
                          profile=DEMO_PROFILE, tlog_dir=out / "tlogs",
                          record_dir=out)  # fmt: skip
     flight = SwarmFlight(config, stop, progress)
-    sitl = _start_fleet(flight, speed, out / "sitl.log")
+    sitl = start_fleet(flight, speed, out / "sitl.log")
     progress(f"fleet sitl started (pid {sitl.pid}) at {speed:g}x: {m} vehicles")
     try:
         summary = flight.run()
