@@ -2,7 +2,7 @@
 
     offboard swarm swap4 --connect udpin:0.0.0.0:14540 [URL ...]
         [--method stacked|prioritized] [--profile NAME] [--rate HZ]
-        [--sysid N ...] [--tlog-dir DIR] [--json]
+        [--sysid N ...] [--tlog-dir DIR] [--record DIR] [--json]
 
 One ``--connect`` URL per vehicle in the swarm file's order; a single URL
 for M vehicles means its port + k - 1 for vehicle k (the convention of
@@ -43,6 +43,8 @@ def add_swarm_parser(sub) -> None:
     s.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
     s.add_argument("--sysid", type=int, nargs="+", help="system id per vehicle")
     s.add_argument("--tlog-dir", type=Path, help="write NAME.tlog per vehicle here")
+    s.add_argument("--record", type=Path, metavar="DIR",
+                   help="write swarm.rrd and flight-NAME.rrd here")  # fmt: skip
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -78,6 +80,7 @@ def run_swarm(args: argparse.Namespace) -> int:
             swarm=args.swarm, connect=connect_urls(args.connect, m),
             profile=args.profile, method=args.method, rate_hz=args.rate,
             sysids=tuple(args.sysid) if args.sysid else None, tlog_dir=args.tlog_dir,
+            record_dir=args.record,
         )  # fmt: skip
         if config.sysids is not None and len(config.sysids) != m:
             raise MissionError("--sysid", list(config.sysids), f"{m} system ids")

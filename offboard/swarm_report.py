@@ -27,6 +27,8 @@ def _closest(paths: SwarmPaths) -> tuple[str, str, float, np.ndarray, np.ndarray
         for b in paths.names[i + 1 :]:
             ta, pa = paths.flown[a]
             tb, pb = paths.flown[b]
+            if len(ta) < 2 or len(tb) < 2:
+                continue  # a vehicle that never flew
             tp = paths.planned[a][0]
             grid = np.linspace(tp[0], tp[-1], 400)
             qa = np.stack([np.interp(grid, ta, pa[:, k]) for k in range(3)], 1)

@@ -151,6 +151,8 @@ class SwarmFlight:
         if plans is None:
             plans, self.plan_info = plan_flown_swarm(self.swarm, config, base)
         self.plans = tuple(plans)
+        if config.tlog_dir is not None:
+            config.tlog_dir.mkdir(parents=True, exist_ok=True)
         self.gate = StartGate(names)
         self._lines: mp.SimpleQueue = mp.get_context("fork").SimpleQueue()
         """The runner processes' progress lines, relayed to ``progress``."""

@@ -192,7 +192,9 @@ def swarm_paths(tracks: Tracks, plans: Sequence, step: float = 0.02) -> SwarmPat
         offset = (start if math.isfinite(start) else t0) - t0
         planned[name] = (offset + tau, plan.sample(tau)[0])
         flown[name] = (times - t0, pos)
-    lo, hi = _window(series, AIRBORNE) if all(len(s[0]) > 1 for s in series) else (0, 0)
+    if not all(len(s[0]) > 1 for s in series):  # a vehicle never flew
+        return SwarmPaths(names, planned, flown, (np.zeros(0), np.zeros(0)))
+    lo, hi = _window(series, AIRBORNE)
     grid = np.arange(lo, hi, step) if hi > lo else np.zeros(0)
     dmin = np.full(len(grid), np.inf)
     at = [np.stack([np.interp(grid, t, p[:, k]) for k in range(3)], axis=1)
