@@ -137,13 +137,18 @@ def _replan_flags(f) -> None:
     f.add_argument(
         "--replan-failures",
         type=int,
-        default=10,
+        default=20,
         help="rejections in a row before holding (REPLAN_FAILED)",
     )
     f.add_argument(
         "--target-sysid",
         type=int,
         help="follow FOLLOW_TARGET from this system (needs --replan)",
+    )
+    f.add_argument(
+        "--target-link",
+        default="udpin:0.0.0.0:14560",
+        help="where FOLLOW_TARGET arrives (its own socket)",
     )
     f.add_argument(
         "--target-offset",
@@ -179,7 +184,7 @@ def run_fly(args: argparse.Namespace) -> int:
     try:
         config = dataclasses.replace(
             config, replan=_replan_settings(args), target_sysid=args.target_sysid,
-            target_offset=tuple(args.target_offset),
+            target_offset=tuple(args.target_offset), target_link=args.target_link,
         )  # fmt: skip
         runner = Runner(config, stop, lambda text: print(text, file=sys.stderr))
     except (MissionError, ValueError, OSError, ProtocolError) as exc:

@@ -108,6 +108,7 @@ class FlyConfig:
     start_tolerance_m: float = 0.3
     replan: ReplanSettings | None = None  # None: no in-flight replanning
     target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.target)
+    target_link: str = "udpin:0.0.0.0:14560"  # where FOLLOW_TARGET arrives
     target_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, world
 
 
@@ -167,6 +168,10 @@ class Runner:
         self.target = (
             None if config.target_sysid is None else TargetSource(config.target_sysid)
         )
+        self.target_link = None  # its own socket: the vehicle link is pinned
+        if self.target is not None:
+            self.target_link = UdpLink(config.target_link,
+                                       Codec(OWN_SYSID, OWN_COMPID))  # fmt: skip
 
     # ---- the session ------------------------------------------------------
 
@@ -185,6 +190,8 @@ class Runner:
             self._abandon()
         finally:
             self.link.close()
+            if self.target_link is not None:
+                self.target_link.close()
             if self._tlog is not None:
                 self._tlog.close()
         if outcome is Outcome.COMPLETED and self._takeover:
@@ -538,7 +545,8 @@ class Runner:
         wall = time.monotonic()
         for rx in self.link.recv(max(0.0, timeout_s)):
             self.state.accept(rx, wall)
-            if self.target is not None and self.state.clock.synced:
+        if self.target_link is not None and self.state.clock.synced:
+            for rx in self.target_link.recv(0.0):
                 self.target.accept(rx, self.state.clock.now())
         self.rejections.follow("decode:", self.link.codec.rejected)
 

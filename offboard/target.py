@@ -45,16 +45,17 @@ class TargetState:
     position_world: np.ndarray
     velocity_world: np.ndarray
 
-    def predicted(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def predicted(self, t: float, now: float | None = None) -> tuple[np.ndarray, ...]:
         """(position m, velocity m/s) at ``t`` at constant velocity.
 
-        Beyond ``STALE_S`` after the message the target is held at the
-        position predicted to ``STALE_S``, at rest.
+        A target whose message is older than ``STALE_S`` at ``now``
+        (default: ``t``) is held where it was last heard, at rest.
         """
-        tau = t - self.t
-        if tau > STALE_S:
-            return self.position_world + self.velocity_world * STALE_S, np.zeros(3)
-        return self.position_world + self.velocity_world * max(tau, 0.0), (
+        age = (t if now is None else now) - self.t
+        if age > STALE_S:
+            return self.position_world.copy(), np.zeros(3)
+        tau = max(t - self.t, 0.0)
+        return self.position_world + self.velocity_world * tau, (
             self.velocity_world.copy()
         )
 

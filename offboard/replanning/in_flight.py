@@ -36,6 +36,7 @@ from collections.abc import Callable
 import numpy as np
 
 from offboard.estimation import Estimate
+from offboard.flight_log import ErrorStats
 from offboard.flight_plan import FLARE_HEIGHT, FlightPlan, Segment, landing_from
 from offboard.mission import Mission
 from offboard.planning import Plan
@@ -43,6 +44,8 @@ from offboard.replanning.replanner import Replanner, ReplanResult, ReplanSetting
 from offboard.target import TargetSource
 
 AFTER_MISSION = ("hold", "land", "touchdown")
+TARGET_SETTLE_S = 3.0
+"""Target-following error counts from this long after the first target, s."""
 KEEP_S = 2.0
 """Finished mission segments older than this are dropped from the flight, s."""
 
@@ -96,6 +99,9 @@ class FlightReplanning:
         self.results: list[ReplanResult] = []
         self.flight_t0 = 0.0
         """Vehicle time of flight time 0, s (the runner sets it at take-off)."""
+        self.target_error = ErrorStats()
+        """|estimate - (target + offset)| in the mission segment after settling, m."""
+        self._first_target_t: float | None = None
 
     def _lead_s(self, tick_s: float) -> float:
         recent = self.replanner.latencies_s[-20:]
@@ -121,6 +127,8 @@ class FlightReplanning:
         segment = flight.segment_at(ft).name
         if segment == "hold" and self.landing_stale:
             return self._replan_landing(flight)
+        if segment == "mission" and not self.failed:
+            self._account_target(t, estimate)
         if self.done or self.failed or segment != "mission":
             return None
         mt = ft - self.mission_start_ft
@@ -147,6 +155,17 @@ class FlightReplanning:
             return self._hold_and_land(flight, ft, now.position_world)
         return None
 
+    def _account_target(self, t: float, estimate: Callable[[float], Estimate]) -> None:
+        """The distance to the target now, once it has had time to settle."""
+        if self.target is None or self.target.latest is None:
+            return
+        if self._first_target_t is None:
+            self._first_target_t = t
+        if t - self._first_target_t >= TARGET_SETTLE_S:
+            p, _ = self.target.latest.predicted(t)
+            error = np.linalg.norm(estimate(t).position_world - (p + self.offset))
+            self.target_error.add(float(error))
+
     def _target_final(self, switch: float):
         """Final position, velocity and arrival (mission clock) from the target."""
         dt = self.replanner.plan.dt
@@ -156,7 +175,8 @@ class FlightReplanning:
         assert self.target is not None and self.target.latest is not None
         # the target's time is vehicle time; the mission clock runs with it
         t_arrival = self._vehicle_t(ft_arrival)
-        p, v = self.target.latest.predicted(t_arrival)
+        now = self._vehicle_t(self.mission_start_ft + switch)
+        p, v = self.target.latest.predicted(t_arrival, now)
         if switch >= self.mission_end_t:  # the follow is over: stop at it
             self.done = True
             v = np.zeros(3)
@@ -176,7 +196,8 @@ class FlightReplanning:
             if s.name != "mission":
                 kept.append(s)
             elif s.start_t < switch_ft and s.end_t > switch_ft - KEEP_S:
-                kept.append(dataclasses.replace(s, duration=switch_ft - s.start_t))
+                end = min(s.end_t, switch_ft)  # never longer: it flew until then
+                kept.append(dataclasses.replace(s, duration=end - s.start_t))
         new = Segment("mission", switch_ft, plan.tf, plan)
         after = [s for s in flight.segments if s.name in AFTER_MISSION]
         shift = new.end_t - after[0].start_t if after else 0.0
@@ -232,4 +253,7 @@ class FlightReplanning:
         if self.target is not None:
             out["target_messages"] = self.target.received
             out["target_ignored"] = self.target.ignored
+            out["target_rms_m"] = self.target_error.rms
+            out["target_max_m"] = self.target_error.max
+            out["target_samples"] = self.target_error.n
         return out

@@ -51,6 +51,8 @@ class Remaining:
         corridors_passed: corridors whose window had ended.
         start_clipped: the start position was moved into the room.
         final_clipped: the final position was moved into the room.
+        final_outside_m: how far outside the room the final position was
+            before the clip, m (0 inside).
     """
 
     mission: Mission
@@ -59,6 +61,7 @@ class Remaining:
     corridors_passed: int
     start_clipped: bool
     final_clipped: bool
+    final_outside_m: float = 0.0
 
 
 def remaining_steps(horizon_s: float, dt_s: float, min_steps: int = MIN_STEPS) -> int:
@@ -122,10 +125,10 @@ def remaining_mission(
         if c.end - switch_t >= dt / 2
     )
     start, start_clipped = _clip(base, np.asarray(position_world, float))
-    final = (
+    wanted = (
         base.final_position if final_position_world is None else final_position_world
     )
-    final, final_clipped = _clip(base, np.asarray(final, float))
+    final, final_clipped = _clip(base, np.asarray(wanted, float))
     final_v = (
         base.final_velocity if final_velocity_world is None else final_velocity_world
     )
@@ -150,6 +153,7 @@ def remaining_mission(
         corridors_passed=len(base.corridors) - len(corridors),
         start_clipped=start_clipped,
         final_clipped=final_clipped,
+        final_outside_m=float(np.linalg.norm(final - np.asarray(wanted, float))),
     )
 
 

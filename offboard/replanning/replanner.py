@@ -45,6 +45,7 @@ from offboard.errors import InputError
 from offboard.mission import Mission
 from offboard.planning import InfeasibleMission, Plan, PlannerSettings, SolverFailed
 from offboard.planning import plan as solve_plan
+from offboard.planning.backends.clarabel_ import ClarabelSettings
 from offboard.replanning.remaining_mission import (
     Remaining,
     remaining_mission,
@@ -53,7 +54,7 @@ from offboard.replanning.remaining_mission import (
 )
 from offboard.replanning.splice import DEFAULT_BLEND, splice_start
 
-REASONS = ("infeasible", "late", "lossy", "solver_failed", "bad_state")
+REASONS = ("infeasible", "late", "lossy", "solver_failed", "bad_state", "outside_room")
 """Why a replan is rejected."""
 
 
@@ -84,7 +85,11 @@ class ReplanSettings:
         min_horizon_s: no replan when less than this remains, s.
         min_time_step: relative change of the remaining time tried (MIN).
         follow_horizon_s: when following a target, the arrival is this far
-            ahead of the switch time, s.
+            ahead of the switch time, s; when that is infeasible (a target
+            far away), twice and four times as far are tried.
+        target_clip_m: a target at most this far outside the room is
+            clipped onto its boundary (counted); farther out the replan is
+            rejected as "outside_room", m.
     """
 
     rate_hz: float = 20.0
@@ -94,10 +99,11 @@ class ReplanSettings:
     steps: int | None = None
     blend: float = DEFAULT_BLEND
     lossless_tol: float = 1e-3
-    max_failures: int = 10
+    max_failures: int = 20
     min_horizon_s: float = 0.4
     min_time_step: float = 0.02
-    follow_horizon_s: float = 1.5
+    follow_horizon_s: float = 1.0
+    target_clip_m: float = 0.5
 
     def __post_init__(self) -> None:
         checks = (
@@ -109,6 +115,7 @@ class ReplanSettings:
             ("min_horizon_s", self.min_horizon_s > 0, "> 0 s"),
             ("min_time_step", 0 < self.min_time_step < 0.5, "in (0, 0.5)"),
             ("follow_horizon_s", self.follow_horizon_s > 0, "> 0 s"),
+            ("target_clip_m", self.target_clip_m >= 0, ">= 0 m"),
         )
         for name, ok, expected in checks:
             if not ok:
@@ -120,8 +127,16 @@ class ReplanSettings:
         return 1.0 / self.rate_hz
 
     def planner(self) -> PlannerSettings:
-        """The planner settings of the chosen backend."""
-        return PlannerSettings(backend=self.backend, qp_solver=self.qp_solver)
+        """The planner settings of the chosen backend.
+
+        Clarabel stops after one period of wall time (a replan that long is
+        late anyway, and the setpoint loop waits for it): a runaway solve
+        can never starve the vehicle's 0.4 s offboard-loss limit.
+        """
+        clarabel = ClarabelSettings(time_limit_s=self.period_s)
+        return PlannerSettings(
+            backend=self.backend, qp_solver=self.qp_solver, clarabel=clarabel
+        )
 
 
 @dataclass(frozen=True)
@@ -234,22 +249,30 @@ class Replanner:
             base = rescheduled(base, switch_t, arrival_t - switch_t)
         horizon = base.tf - switch_t
         tries = [horizon]
+        steps = remaining_steps(horizon, self.plan.dt)
+        counts = [steps]
         if self.settings.arrival is Arrival.MIN and arrival_t is None:
-            step = self.settings.min_time_step
+            step = self.settings.min_time_step  # same N: the step scales
             tries = [horizon * (1 - step), horizon, horizon * (1 + step)]
+            counts = [steps] * 3
+        elif arrival_t is not None:  # a target: farther arrivals if need be
+            tries = [horizon, 2 * horizon, 4 * horizon]
+            counts = [steps, 2 * steps, 4 * steps]
         found: Plan | None = None
         remaining: Remaining | None = None
         used = base
         reason, solves = "infeasible", 0
-        steps = remaining_steps(horizon, self.plan.dt)
         u_before = self.reference(switch_t - 0.5 * self.plan.dt)[2]
-        for h in tries:
+        for h, n in zip(tries, counts, strict=True):
             candidate = base if h == horizon else rescheduled(base, switch_t, h)
             try:
                 remaining = remaining_mission(
-                    candidate, switch_t, start_p, start_v, steps,
+                    candidate, switch_t, start_p, start_v, n,
                     final_position_world, final_velocity_world, u_before,
                 )  # fmt: skip
+                if remaining.final_outside_m > self.settings.target_clip_m:
+                    reason = "outside_room"
+                    break
                 solves += 1
                 found = solve_plan(
                     remaining.mission, self._planner,
