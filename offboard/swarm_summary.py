@@ -44,9 +44,20 @@ class Tracks:
         }
         self._lock = threading.Lock()
 
-    def add(self, name: str, t: float, segment: str, position_world) -> None:
-        """One tick of ``name`` (the `offboard.swarm_member.TickCallback`)."""
-        row = (time.monotonic(), float(t), segment, np.array(position_world, float))
+    def add(
+        self,
+        name: str,
+        t: float,
+        segment: str,
+        position_world,
+        wall: float | None = None,
+    ) -> None:
+        """One tick of ``name`` (the `offboard.swarm_member.TickCallback`).
+
+        ``wall`` is the wall time of the sample (default: now, ``time.monotonic``).
+        """
+        wall = time.monotonic() if wall is None else wall
+        row = (wall, float(t), segment, np.array(position_world, float))
         with self._lock:
             self._rows[name].append(row)
 

@@ -12,6 +12,7 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import numpy as np
 import pytest
 from processes import stop
 
@@ -19,6 +20,7 @@ from offboard.demo import run_demo
 from offboard.recording import read_recording, recording_entity_paths
 from offboard.swarm_file import load_swarm
 from offboard.swarm_runner import SwarmConfig, SwarmFlight
+from offboard.swarm_summary import Tracks, separation
 
 pytestmark = pytest.mark.timeout(120)
 SPEED = 1.0
@@ -137,3 +139,23 @@ def test_one_vehicle_lost_the_others_land():
     log = _log(fleet)
     for k in (1, 2, 3):
         assert f"vehicle {k}: disarmed" in log
+
+
+def test_separation_across_two_clocks_against_closed_form():
+    """Two vehicles, clocks at 2x booted 0.5 s apart, jittered wall stamps.
+
+    A flies x = w - 2, B flies x = 2 - w at y = 0.3 (w wall s): the closest
+    approach is 0.3 m at w = 2 s, which is t = 4 s on A's clock.
+    """
+    rng = np.random.default_rng(1)
+    tracks = Tracks(["a", "b"])
+    for w in np.arange(0.0, 4.0, 0.005):
+        stamp = w + rng.uniform(0.0, 0.002)  # scheduling delay
+        tracks.add("a", 2.0 * w, "mission", [w - 2.0, 0.0, 1.0], wall=stamp)
+        tracks.add("b", 2.0 * (w - 0.5), "mission", [2.0 - w, 0.3, 1.0], wall=stamp)
+    sep = separation(tracks)
+    assert sep["mission"]["min_m"] == pytest.approx(0.3, abs=1e-4)
+    assert sep["mission"]["pair"] == ["a", "b"]
+    assert sep["mission"]["at_s"] == pytest.approx(4.0, abs=0.02)
+    assert sep["mission"]["window_s"] == pytest.approx(8.0, abs=0.02)
+    assert sep["mission_start_skew_s"] == pytest.approx(0.0, abs=0.01)
