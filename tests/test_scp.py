@@ -21,6 +21,7 @@ from offboard.planning.scp import (
 )
 
 TOL = 1e-6
+RADIUS = 0.5  # m: a trust region the first step clears the box within (no slack)
 
 
 def dense_clearance(p, obstacle, per_interval: int = 400) -> float:
@@ -126,15 +127,13 @@ def test_first_scp_subproblem_matches_an_independent_cvxpy_formulation():
     s = ScpSettings()
     refs, _ = initial_guesses([m], [], 0.0, s.nudge)
     keep, sep = keepout_halfspaces(
-        [m], refs, [], 0.0, (s.obstacle_margin_m, 0.0), s.trust_radius_m * 3**0.5
+        [m], refs, [], 0.0, (s.obstacle_margin_m, 0.0), RADIUS * 3**0.5
     )
     assert keep.size > 0 and sep.size == 0
     stack = _Stack([m])
-    ours = solve_clarabel(
-        stack.program(keep, sep, refs, s.trust_radius_m, s.slack_weight)
-    )
-    assert stack.slack(ours.z) <= 1e-7
-    prob, r_ref = _oracle_subproblem(m, keep, refs[0].position, s.trust_radius_m)
+    ours = solve_clarabel(stack.program(keep, sep, refs, RADIUS, s.slack_weight))
+    assert stack.slack_sum(ours.z) <= 1e-7
+    prob, r_ref = _oracle_subproblem(m, keep, refs[0].position, RADIUS)
     assert prob.status == "optimal"
     assert ours.objective == pytest.approx(prob.value, rel=TOL)
     r_ours = stack.split(ours.z)[0][0].position

@@ -63,7 +63,10 @@ def test_stacked_fuel_is_no_more_than_prioritized(swap4):
     s = ScpSettings()
     stacked = plan_swarm(swap4, method="stacked", scp=s)
     prioritized = plan_swarm(swap4, method="prioritized", scp=s)
-    assert stacked.fuel <= prioritized.fuel * (1 + s.fuel_tol_rel)
+    # both are local optima of a non-convex problem (stacked from the
+    # roundabout guess, prioritized one vehicle at a time): stacked is no
+    # worse than prioritized to 0.01 %, not a theorem to the last digit
+    assert stacked.fuel <= prioritized.fuel * (1 + 1e-4)
     free = sum(plan(m).fuel for m in swap4.missions)
     assert stacked.fuel > free  # the separation costs fuel
 

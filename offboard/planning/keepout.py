@@ -72,7 +72,9 @@ class Halfspaces:
 
     ``other`` is -1 for an obstacle row or a row against a fixed vehicle
     (whose position is folded into ``offset``). ``vehicle`` and ``other``
-    index the vehicles being planned.
+    index the vehicles being planned. ``group`` numbers the keep-out
+    intervals 0..G-1: the (up to two) rows of one interval share a group,
+    and so one slack in the SCP subproblem.
     """
 
     vehicle: np.ndarray
@@ -80,23 +82,31 @@ class Halfspaces:
     node: np.ndarray
     normal: np.ndarray
     offset: np.ndarray
+    group: np.ndarray
 
     @staticmethod
     def empty() -> Halfspaces:
         """No rows."""
         i = np.zeros(0, int)
-        return Halfspaces(i, i, i, np.zeros((0, 3)), np.zeros(0))
+        return Halfspaces(i, i, i, np.zeros((0, 3)), np.zeros(0), i)
+
+    @property
+    def groups(self) -> int:
+        """Number of groups (intervals with rows)."""
+        return int(self.group.max()) + 1 if self.size else 0
 
     @staticmethod
     def concat(parts: list[Halfspaces]) -> Halfspaces:
-        """All rows of ``parts``, in order."""
+        """All rows of ``parts``, in order, groups renumbered."""
         if not parts:
             return Halfspaces.empty()
+        starts = np.cumsum([0] + [p.groups for p in parts])
         return Halfspaces(
             *(
                 np.concatenate([getattr(p, f) for p in parts])
                 for f in ("vehicle", "other", "node", "normal", "offset")
-            )
+            ),
+            np.concatenate([p.group + s for p, s in zip(parts, starts, strict=False)]),
         )
 
     @property
@@ -238,7 +248,7 @@ def obstacle_rows(
         parts.append(
             Halfspaces(
                 np.full(len(node), vehicle), np.full(len(node), -1), node,
-                normal[which], offset[which],
+                normal[which], offset[which], which,
             )
         )  # fmt: skip
     return Halfspaces.concat(parts)
@@ -288,7 +298,7 @@ def pair_rows(
         offset = offset + np.sum(normal * ref_j.position[node], axis=1)
     return Halfspaces(
         np.full(len(node), i), np.full(len(node), -1 if j_fixed else j), node,
-        normal, offset,
+        normal, offset, which,
     )  # fmt: skip
 
 
@@ -370,16 +380,22 @@ def _real_cubic_roots(c3, c2, c1, c0) -> np.ndarray:
     return out
 
 
-def pair_distance(a: Trajectory, b: Trajectory, dt: float) -> tuple[float, float]:
-    """Exact minimum distance between two ZOH trajectories, (m, time s).
+def interval_distances(
+    d: np.ndarray, w: np.ndarray, q: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact minimum of ``|d + w tau + q tau^2 / 2|`` on ``[0, dt]`` per row.
 
-    The relative position ``d + w tau + q tau^2 / 2`` (gravity cancels) has
-    a quartic squared norm; its minimum on each interval is at an end or a
-    real root of the cubic derivative.
+    Args:
+        d: relative positions at the interval starts (K, 3), m.
+        w: relative velocities there (K, 3), m/s.
+        q: relative accelerations, constant on each interval (K, 3), m/s^2.
+        dt: interval length, s.
+
+    Returns:
+        The minimum distance of each interval (K,), m, and when (K,), s
+        from the interval start. The squared norm is quartic in ``tau``;
+        its minimum is at an end or a real root of the cubic derivative.
     """
-    d = a.position[:-1] - b.position[:-1]
-    w = a.velocity[:-1] - b.velocity[:-1]
-    q = a.accel - b.accel
     dot = lambda x, y: np.sum(x * y, axis=1)  # noqa: E731
     roots = _real_cubic_roots(
         0.5 * dot(q, q), 1.5 * dot(w, q), dot(w, w) + dot(d, q), dot(d, w)
@@ -392,8 +408,74 @@ def pair_distance(a: Trajectory, b: Trajectory, dt: float) -> tuple[float, float
         + 0.5 * q[:, None] * taus[..., None] ** 2
     )
     dist = np.linalg.norm(rel, axis=2)
-    k, c = np.unravel_index(int(np.argmin(dist)), dist.shape)
-    return float(dist[k, c]), float(k * dt + taus[k, c])
+    best = np.argmin(dist, axis=1)
+    k = np.arange(len(d))
+    return dist[k, best], taus[k, best]
+
+
+def pair_distance(a: Trajectory, b: Trajectory, dt: float) -> tuple[float, float]:
+    """Exact minimum distance between two ZOH trajectories, (m, time s).
+
+    The relative position ``d + w tau + q tau^2 / 2`` (gravity cancels) is
+    minimised on every interval by `interval_distances`.
+    """
+    dist, tau = interval_distances(
+        a.position[:-1] - b.position[:-1],
+        a.velocity[:-1] - b.velocity[:-1],
+        a.accel - b.accel,
+        dt,
+    )
+    k = int(np.argmin(dist))
+    return float(dist[k]), float(k * dt + tau[k])
+
+
+def chord_clearances(
+    traj: Trajectory,
+    obstacles: tuple[Obstacle, ...],
+    gravity: np.ndarray,
+    dt: float,
+    bulge_accel: np.ndarray,
+) -> np.ndarray:
+    """Per interval, the chord's obstacle clearance minus the ZOH bulge (N,), m.
+
+    The bulge is that of ``bulge_accel`` (u, (N, 3), m/s^2): with the
+    trajectory's own u a lower bound on the continuous-time clearance (a
+    signed distance is 1-Lipschitz and the parabola stays within the bulge
+    of its chord); with the reference's u exactly what the half-spaces of
+    `obstacle_rows` hold the trajectory to.
+    """
+    a, b = traj.position[:-1], traj.position[1:]
+    bulge = _bulge(bulge_accel + gravity, dt)
+    out = np.full(len(a), math.inf)
+    for obstacle in obstacles:
+        out = np.minimum(out, _nearest_on_chords(obstacle, a, b)[1] - bulge)
+    return out
+
+
+def pair_chord_distances(
+    trajs: list[Trajectory],
+    pairs: list[tuple[int, int]],
+    dt: float,
+    bulge_accels: list[np.ndarray],
+) -> np.ndarray:
+    """Per pair and interval, relative chord distance minus the bulge (P, N), m.
+
+    The bulge is that of ``bulge_accels`` (one u (N, 3) per trajectory,
+    m/s^2): the trajectories' own u give a lower bound on the
+    continuous-time distance, the reference's u exactly what the
+    half-spaces of `pair_rows` hold them to.
+    """
+    if not pairs:
+        return np.zeros((0, len(trajs[0].accel)))
+    i, j = (np.array(x) for x in zip(*pairs, strict=True))
+    pos = np.stack([t.position for t in trajs])
+    acc = np.stack(bulge_accels)
+    d = pos[i] - pos[j]
+    da, e = d[:, :-1], np.diff(d, axis=1)
+    ee = np.sum(e * e, axis=2)
+    s = np.clip(-np.sum(da * e, axis=2) / np.where(ee > 1e-18, ee, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(da + s[..., None] * e, axis=2)
+    return dist - np.linalg.norm(acc[i] - acc[j], axis=2) * dt * dt / 8
 
 
 def min_separation(

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -60,14 +61,18 @@ from offboard.planning.formulation import (
 from offboard.planning.keepout import (
     Halfspaces,
     Trajectory,
+    chord_clearances,
     clearance,
     min_separation,
     obstacle_rows,
+    pair_chord_distances,
     pair_rows,
     right_of,
 )
 from offboard.planning.plan import Plan, SolveStats
 from offboard.planning.program import BlockSpan, Cone, ConeProgram
+
+_TRACE = os.environ.get("SCP_TRACE")
 
 
 @dataclass(frozen=True)
@@ -75,32 +80,40 @@ class ScpSettings:
     """How the SCP iterates (see the module docstring).
 
     Attributes:
-        max_iterations: SCP iterations at most (convex solves).
-        trust_radius_m: per-axis trust region about the reference, m.
-        max_trust_radius_m: largest radius tried on an infeasible step, m.
-        position_tol_m: convergence: largest position change, m.
-        fuel_tol_rel: convergence: relative fuel change.
+        max_iterations: SCP iterations at most (convex solves, rejected
+            steps included).
+        trust_radius_m: first per-axis trust radius about the reference, m.
+        min_trust_radius_m: a radius shrunk below this ends the SCP, m.
+        max_trust_radius_m: the radius grows at most to this, m.
+        fuel_tol_rel: convergence: the subproblem predicts a merit decrease
+            of at most this fraction of the merit.
+        accept_ratio: a step whose actual merit decrease is less than this
+            fraction of the predicted one is rejected (radius halved).
+        grow_ratio: an accepted step above this ratio doubles the radius;
+            below ``shrink_ratio`` it halves it.
+        shrink_ratio: see ``grow_ratio``.
         obstacle_margin_m: obstacle inflation in the constraints, m.
         separation_margin_m: added to the required separation, m.
-        nudge: lateral nudge of coinciding initial guesses, in units of
-            the separation.
-        slack_weight: cost of a metre of half-space slack, (m/s)/m; large
-            enough that the slacks are zero whenever the linearised
-            subproblem is feasible (an exact penalty).
-        slack_tol_m: an iterate with a larger slack is not accepted as
-            converged, m.
+        nudge: smallest lateral nudge of conflicting initial guesses, in
+            units of the separation.
+        slack_weight: merit penalty of a metre of keep-out violation (and
+            cost of a metre of half-space slack), (m/s)/m; large enough that
+            the slacks are zero whenever the linearised subproblem is
+            feasible (an exact penalty).
     """
 
     max_iterations: int = 40
-    trust_radius_m: float = 0.5
-    max_trust_radius_m: float = 4.0
-    position_tol_m: float = 2e-3
-    fuel_tol_rel: float = 1e-4
+    trust_radius_m: float = 0.25
+    min_trust_radius_m: float = 1e-3
+    max_trust_radius_m: float = 0.25
+    fuel_tol_rel: float = 1e-5
+    accept_ratio: float = 0.1
+    grow_ratio: float = 0.7
+    shrink_ratio: float = 0.25
     obstacle_margin_m: float = 0.01
     separation_margin_m: float = 0.01
     nudge: float = 0.5
     slack_weight: float = 1e3
-    slack_tol_m: float = 1e-6
 
 
 @dataclass(frozen=True)
@@ -161,9 +174,20 @@ def trajectory_of(p: Plan) -> Trajectory:
 
 
 def initial_guesses(
-    missions: list[Mission], fixed: list[Trajectory], separation: float, nudge: float,
-) -> tuple[list[Trajectory], int]:  # fmt: skip
+    missions: list[Mission],
+    fixed: list[Trajectory],
+    separation: float,
+    nudge: float,
+    side: float = 1.0,
+) -> tuple[list[Trajectory], int]:
     """Plans without keep-outs, nudged apart where they meet (module docstring).
+
+    A guess that comes closer than ``separation`` to ``k`` others is nudged
+    ``side`` (+1: right of its travel, -1: left) by ``amp sin(pi t / tf)``
+    with ``amp = max(nudge, 1.15 (k + 1) / (2 pi)) separation``: the radius
+    of a roundabout on which the ``k + 1`` conflicting vehicles fit
+    ``separation`` apart (with 15 % to spare) if they share one meeting
+    point, as in a symmetric swap.
 
     Returns the guesses and the convex solves spent.
     """
@@ -175,24 +199,22 @@ def initial_guesses(
     ]
     if not separation:
         return guesses, len(missions)
-    everyone = guesses + fixed
-    close = set()
-    for i in range(len(guesses)):
-        for j in range(len(everyone)):
-            if i != j:
-                gap = np.linalg.norm(
-                    everyone[i].position - everyone[j].position, axis=1
-                )
-                if np.min(gap) < separation:
-                    close.add(i)
+    everyone = guesses + list(fixed)
     nudged = []
     for i, (m, g) in enumerate(zip(missions, guesses, strict=True)):
-        if i not in close:
+        gaps = [
+            np.min(np.linalg.norm(g.position - o.position, axis=1))
+            for j, o in enumerate(everyone)
+            if j != i
+        ]
+        close = int(np.sum(np.array(gaps) < separation))
+        if not close:
             nudged.append(g)
             continue
+        amp = max(nudge, 1.15 * (close + 1) / (2 * math.pi)) * separation
         t = np.linspace(0.0, 1.0, m.steps + 1)
         right = right_of(m.final_position - m.start_position)[0]
-        bump = nudge * separation * np.sin(np.pi * t)[:, None] * right
+        bump = side * amp * np.sin(np.pi * t)[:, None] * right
         nudged.append(dataclasses.replace(g, position=g.position + bump))
     return nudged, len(missions)
 
@@ -280,10 +302,12 @@ class _Stack:
     ) -> ConeProgram:
         """The stacked SOCP with these half-spaces (softened) and trust region.
 
-        Every half-space row has its own slack ``s >= 0`` (``n . r + s >=
-        offset``), charged ``slack_weight`` per metre in the objective, so a
-        subproblem is feasible even when the linearisation leaves no room;
-        the slacks come after the vehicles' variables.
+        Every keep-out interval (a group of up to two rows) has its own slack
+        ``s >= 0`` (``n . r + s >= offset``), charged ``slack_weight`` per
+        metre in the objective, so a subproblem is feasible even when the
+        linearisation leaves no room; the slacks come after the vehicles'
+        variables. One slack per interval makes the slack sum the linear
+        model of the merit's violation (one term per interval).
         """
         (az, bz), (an, bn), (asoc, bsoc) = (
             self.sections[k] for k in ("zero", "nonneg", "soc")
@@ -291,8 +315,12 @@ class _Stack:
         ak, bk = self._halfspace_rows(keepout)
         asep, bsep = self._halfspace_rows(separation)
         at, bt = self._trust_rows(refs, radius)
-        n_slack = keepout.size + separation.size
-        eye = sp.identity(n_slack, format="csr")
+        rows = Halfspaces.concat([keepout, separation])
+        n_slack = rows.groups
+        per_row = sp.csr_matrix(
+            (-np.ones(rows.size), (np.arange(rows.size), rows.group)),
+            shape=(rows.size, n_slack),
+        )
 
         def pad(x, slack=None):
             right = sp.csr_matrix((x.shape[0], n_slack)) if slack is None else slack
@@ -301,10 +329,13 @@ class _Stack:
         blocks = [
             (pad(az), bz),
             (pad(an), bn),
-            (pad(ak, -eye[: keepout.size]), bk),
-            (pad(asep, -eye[keepout.size :]), bsep),
+            (pad(ak, per_row[: keepout.size]), bk),
+            (pad(asep, per_row[keepout.size :]), bsep),
             (pad(at), bt),
-            (pad(sp.csr_matrix((n_slack, az.shape[1])), -eye), np.zeros(n_slack)),
+            (
+                pad(sp.csr_matrix((n_slack, az.shape[1])), -sp.identity(n_slack)),
+                np.zeros(n_slack),
+            ),
             (pad(asoc), bsoc),
         ]
         a = sp.vstack([x for x, _ in blocks], format="csc")
@@ -324,10 +355,9 @@ class _Stack:
             n_nonneg=int(starts[6] - starts[1]), soc_dims=self.soc_dims, spans=spans,
         )  # fmt: skip
 
-    def slack(self, z: np.ndarray) -> float:
-        """Largest half-space slack of a stacked solution, m (0 without rows)."""
-        rest = z[self.width * len(self.missions) :]
-        return float(np.max(rest)) if rest.size else 0.0
+    def slack_sum(self, z: np.ndarray) -> float:
+        """Sum of the half-space slacks of a stacked solution, m (0 without rows)."""
+        return float(np.sum(np.maximum(z[self.width * len(self.missions) :], 0.0)))
 
     def split(self, z: np.ndarray) -> list[tuple[Trajectory, np.ndarray]]:
         """Each vehicle's (trajectory, sigma) from the stacked solution."""
@@ -396,6 +426,48 @@ def _checks(missions, trajs, fixed, separation):
     return worst, resolution, sep
 
 
+def violation(
+    missions: list[Mission],
+    trajs: list[Trajectory],
+    fixed: list[Trajectory],
+    separation: float,
+    margins: tuple[float, float],
+    bulge_from: list[Trajectory] | None = None,
+) -> float:
+    """Keep-out violation of the merit, summed over the intervals, m.
+
+    Per interval and vehicle, ``max(0, obstacle_margin - c)`` with ``c``
+    the chord clearance minus the ZOH bulge (`keepout.chord_clearances`);
+    per interval and pair (the planned vehicles among themselves and
+    against ``fixed``), ``max(0, separation + separation_margin - d)`` with
+    ``d`` the relative chord distance minus the bulge. Both are lower
+    bounds on the continuous-time distances and exactly what the
+    half-spaces linearise, so zero violation passes the continuous-time
+    checks, and an iterate satisfies the half-spaces built about itself.
+    ``bulge_from`` (default ``trajs``) gives the u of the bulges: with the
+    reference, the violation is the one the subproblem's rows model.
+    """
+    m0 = missions[0]
+    bulge = [t.accel for t in (bulge_from or trajs)] + [f.accel for f in fixed]
+    total = 0.0
+    for m, t, u in zip(missions, trajs, bulge, strict=False):
+        c = chord_clearances(t, m.obstacles, m0.gravity, m0.dt, u)
+        total += float(np.sum(np.maximum(0.0, margins[0] - c)))
+    if not separation:
+        return total
+    everyone = list(trajs) + list(fixed)
+    n = len(trajs)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, len(everyone))]
+    dist = pair_chord_distances(everyone, pairs, m0.dt, bulge)
+    return total + float(np.sum(np.maximum(0.0, separation + margins[1] - dist)))
+
+
+def _valid(missions, trajs, fixed, separation) -> bool:
+    """The trajectories pass the continuous-time checks (clearance, separation)."""
+    worst, _, sep = _checks(missions, trajs, fixed, separation)
+    return worst >= 0.0 and (not separation or sep >= separation)
+
+
 def _infeasible(
     missions: list[Mission], iteration: int, radius: float
 ) -> InfeasibleMission:
@@ -411,40 +483,83 @@ def _infeasible(
     )
 
 
+@dataclass
+class _Iterate:
+    """An SCP iterate: trajectories, sigmas, fuel, violation and merit."""
+
+    trajs: list[Trajectory]
+    sigmas: list[np.ndarray]
+    fuel: float
+    violation_m: float
+    merit: float
+    solver_iterations: int
+    valid: bool = False
+
+    @property
+    def lossless_gap(self) -> float:
+        """Max (sigma - |u|) over the vehicles, m/s^2 (the relaxation is tight)."""
+        return max(
+            checks.lossless_gap(t.accel, g)
+            for t, g in zip(self.trajs, self.sigmas, strict=True)
+        )
+
+
+def _trust_update(rho: float, radius: float, s: ScpSettings) -> tuple[bool, float]:
+    """(accept the step, next radius) from the ratio actual/predicted decrease."""
+    if rho < s.accept_ratio:
+        return False, radius / 2
+    if rho < s.shrink_ratio:
+        return True, radius / 2
+    if rho > s.grow_ratio:
+        return True, min(2 * radius, s.max_trust_radius_m)
+    return True, radius
+
+
 def run_scp(
     missions: list[Mission],
     fixed: list[Trajectory] = (),
     separation: float = 0.0,
     s: ScpSettings = ScpSettings(),
+    side: float = 1.0,
 ) -> ScpResult:
     """SCP over the vehicles of ``missions`` (one shared time grid).
+
+    A trust-region penalty SCP (module docstring): each subproblem's
+    solution is a candidate, accepted or rejected by the true merit
+    ``fuel + slack_weight * violation``; the radius adapts; the result is
+    the best accepted iterate that passes the continuous-time checks.
 
     Args:
         missions: the vehicles planned together (one SOCP per iteration).
         fixed: trajectories of vehicles planned before (kept off, not moved).
         separation: required distance between any two vehicles, m (0: none).
         s: iteration settings.
+        side: which side conflicting initial guesses are nudged to (+1
+            right of travel, -1 left).
 
     Raises:
         InfeasibleMission: a mission without keep-outs is infeasible, or an
-            SCP subproblem is infeasible at the largest trust region, or the
-            iteration limit ends with a plan that fails the checks.
+            SCP subproblem is infeasible at the largest trust region, or no
+            accepted iterate passes the checks (the SCP is stuck).
     """
     fixed = list(fixed)
-    refs, solves = initial_guesses(missions, fixed, separation, s.nudge)
+    refs, solves = initial_guesses(missions, fixed, separation, s.nudge, side)
     stack = _Stack(missions)
-    radius, margins = s.trust_radius_m, (s.obstacle_margin_m, s.separation_margin_m)
+    margins = (s.obstacle_margin_m, s.separation_margin_m)
+    radius = s.trust_radius_m
     gaps, fuels = [], []
     build_s = solve_s = 0.0
-    prev_fuel, converged, it, last = None, False, 0, None
-    checked = (math.inf, 0.0, math.inf)
-    while it < s.max_iterations:
+    ref: _Iterate | None = None
+    best: _Iterate | None = None
+    converged, it = False, 0
+    while it < s.max_iterations and radius >= s.min_trust_radius_m:
         it += 1
         t0 = time.perf_counter()
+        base = refs if ref is None else ref.trajs
         keep, sep = keepout_halfspaces(
-            missions, refs, fixed, separation, margins, radius * math.sqrt(3)
+            missions, base, fixed, separation, margins, radius * math.sqrt(3)
         )
-        program = stack.program(keep, sep, refs, radius, s.slack_weight)
+        program = stack.program(keep, sep, base, radius, s.slack_weight)
         build_s += time.perf_counter() - t0
         sol = solve_clarabel(program)
         solves += 1
@@ -454,55 +569,36 @@ def run_scp(
                 raise _infeasible(missions, it, radius)
             radius = min(2 * radius, s.max_trust_radius_m)
             continue
-        parts = stack.split(sol.z)
-        trajs = [p for p, _ in parts]
-        sigmas = [sg for _, sg in parts]
-        fuel = float(
-            sum(m.dt * np.sum(sg) for m, sg in zip(missions, sigmas, strict=True))
-        )
-        gaps.append(max(checks.lossless_gap(t.accel, sg) for t, sg in parts))
-        fuels.append(fuel)
-        step = max(
-            float(np.max(np.abs(t.position - r.position)))
-            for t, r in zip(trajs, refs, strict=True)
-        )
-        slack = stack.slack(sol.z)
-        small = (
-            slack <= s.slack_tol_m
-            and prev_fuel is not None
-            and step <= s.position_tol_m
-            and abs(fuel - prev_fuel) <= s.fuel_tol_rel * abs(fuel)
-        )
-        refs, prev_fuel, last = trajs, fuel, (trajs, sigmas, sol)
-        radius = s.trust_radius_m
-        if small:
-            checked = _checks(missions, trajs, fixed, separation)
-            short_obstacle = -checked[0] if checked[0] < 0 else 0.0
-            short_sep = separation - checked[2] if checked[2] < separation else 0.0
-            if short_obstacle == 0 and short_sep == 0:
-                converged = True
+        cand = _candidate(stack, sol, missions, fixed, separation, margins, s)
+        gaps.append(cand.lossless_gap)
+        fuels.append(cand.fuel)
+        if ref is not None:
+            linear = cand.fuel + s.slack_weight * stack.slack_sum(sol.z)
+            predicted = ref.merit - linear
+            if predicted <= s.fuel_tol_rel * abs(ref.merit):
+                converged = ref.valid
                 break
-            margins = (margins[0] + short_obstacle + 0.005 * (short_obstacle > 0),
-                       margins[1] + short_sep + 0.005 * (short_sep > 0))  # fmt: skip
-    if last is None:
-        raise _infeasible(missions, it, radius)
-    trajs, sigmas, sol = last
-    if not converged:
-        checked = _checks(missions, trajs, fixed, separation)
-        if checked[0] < 0 or checked[2] < separation:
-            raise InfeasibleMission(
-                Diagnosis(
-                    ("keepout",),
-                    f"SCP did not converge in {s.max_iterations} iterations and its "
-                    f"last iterate has clearance {checked[0]:.3f} m and separation "
-                    f"{checked[2]:.3f} m; try a longer tf or more iterations.",
-                )
+            modelled = cand.fuel + s.slack_weight * violation(
+                missions, cand.trajs, fixed, separation, margins, ref.trajs
             )
+            accept, radius = _trust_update(
+                (ref.merit - modelled) / predicted, radius, s
+            )
+            if not accept:
+                continue
+        ref = cand
+        ref.valid = _valid(missions, ref.trajs, fixed, separation)
+        if ref.valid and (best is None or ref.fuel <= best.fuel):
+            best = ref
+    if best is None:
+        raise _stuck(missions, it, ref, fixed, separation)
+    checked = _checks(missions, best.trajs, fixed, separation)
     return ScpResult(
-        trajectories=tuple(trajs),
-        sigmas=tuple(sigmas),
+        trajectories=tuple(best.trajs),
+        sigmas=tuple(best.sigmas),
         fuels=tuple(
-            float(m.dt * np.sum(sg)) for m, sg in zip(missions, sigmas, strict=True)
+            float(m.dt * np.sum(sg))
+            for m, sg in zip(missions, best.sigmas, strict=True)
         ),
         iterations=it,
         converged=converged,
@@ -513,9 +609,39 @@ def run_scp(
         min_separation_m=checked[2],
         margin_m=margins[0],
         solves=solves,
-        solver_iterations=sol.iterations,
+        solver_iterations=best.solver_iterations,
         build_s=build_s,
         solve_s=solve_s,
+    )
+
+
+def _candidate(stack, sol, missions, fixed, separation, margins, s) -> _Iterate:
+    """The iterate of a subproblem solution, with its true violation and merit."""
+    parts = stack.split(sol.z)
+    trajs = [p for p, _ in parts]
+    sigmas = [sg for _, sg in parts]
+    fuel = float(sum(m.dt * np.sum(sg) for m, sg in zip(missions, sigmas, strict=True)))
+    viol = violation(missions, trajs, fixed, separation, margins)
+    return _Iterate(trajs, sigmas, fuel, viol, fuel + s.slack_weight * viol,
+                    sol.iterations)  # fmt: skip
+
+
+def _stuck(missions, it, ref, fixed, separation) -> InfeasibleMission:
+    """The error of an SCP that ends without an iterate passing the checks."""
+    names = ", ".join(f"'{m.name}'" for m in missions)
+    if ref is None:
+        return _infeasible(missions, it, math.nan)
+    worst, _, sep = _checks(missions, ref.trajs, fixed, separation)
+    return InfeasibleMission(
+        Diagnosis(
+            ("keepout",),
+            f"SCP for {names} stopped after {it} iterations without a valid "
+            f"iterate: the best has obstacle clearance {worst:.3f} m and "
+            f"separation {sep:.3f} m (required {separation:g} m), a local "
+            "minimum of the keep-out violation; the keep-outs may block every "
+            "way through (try a longer tf, a smaller separation or move the "
+            "obstacles).",
+        )
     )
 
 

@@ -25,6 +25,7 @@ import math
 import time
 from dataclasses import dataclass
 
+from offboard.planning.errors import InfeasibleMission
 from offboard.planning.keepout import Trajectory, min_separation
 from offboard.planning.plan import Plan
 from offboard.planning.scp import ScpSettings, run_scp, to_plan, trajectory_of
@@ -91,6 +92,22 @@ class SwarmPlan:
         }
 
 
+def _plan_one(m, done: list[Trajectory], d: float, scp: ScpSettings):
+    """SCP of one vehicle against the planned ones, its guess nudged right, then left.
+
+    A later vehicle's SCP can stall at a local minimum of the violation
+    (the planned ones block the side its guess went to); the other side is
+    the second start. The error of the last start is raised if both stall.
+    """
+    error = None
+    for side in (1.0, -1.0):
+        try:
+            return run_scp([m], fixed=done, separation=d, s=scp, side=side)
+        except InfeasibleMission as exc:
+            error = exc
+    raise error
+
+
 def plan_swarm(
     swarm: Swarm,
     settings=None,
@@ -131,7 +148,7 @@ def plan_swarm(
         done: list[Trajectory] = []
         plan_list, iterations, converged = [], 0, True
         for m in missions:
-            r = run_scp([m], fixed=done, separation=d, s=scp)
+            r = _plan_one(m, done, d, scp)
             plan_list.append(to_plan(m, r.trajectories[0], r.sigmas[0], r, t0))
             done.append(r.trajectories[0])
             iterations += r.iterations
