@@ -7,34 +7,35 @@ and solves the same lossless-convex SOCP as `plan` (the blocks of
 with the half-spaces as extra nonnegative rows ("keepout", "separation")
 and a trust region.
 
-- Initial guess: each vehicle's plan without keep-outs. Where two guesses
-  come closer than the separation (a symmetric swap makes them meet in
-  the middle), both are nudged to the right of their direction of travel
-  by ``nudge * separation * sin(pi t / tf)``, so every pair has a side.
-  A chord that cuts into an obstacle gets the least-push direction, ties
-  to the right (see `keepout`).
-- Trust region: ``|r_k - r_k,ref| <= trust_radius_m`` per axis at every
-  interior node (a box, so it stays a linear row). The half-spaces are
-  conservative for any reference, so the region is not needed for
-  validity; it bounds how far one linearisation moves the path.
-- Soft half-spaces: each half-space row has a slack charged
-  ``slack_weight`` per metre (an exact penalty), so a subproblem stays
-  feasible when the linearisation leaves no room (a vehicle guessed
-  inside a ring of others); iterates with slack are never accepted. A
-  subproblem the solver still calls infeasible is retried with the trust
-  radius doubled, up to ``max_trust_radius_m``.
-- Convergence: the largest position change of an iterate is at most
-  ``position_tol_m`` and the fuel changes by at most ``fuel_tol_rel``
-  (relative), no slack exceeds ``slack_tol_m``, and the continuous-time
-  checks pass. Once an iterate clears everything, each next subproblem
-  contains it (the half-spaces are tangent at the reference's nearest
-  points), so from then on the fuel does not increase.
+- Initial guess: each vehicle's plan without keep-outs. A guess that
+  comes closer than the separation to k others (a symmetric swap makes
+  them meet in the middle) is nudged right of its travel (or left, see
+  ``side``) by ``amp sin(pi t / tf)``, ``amp = max(nudge, 1.15 (k+1) /
+  (2 pi)) * separation``: a roundabout on which the k+1 fit. A chord that
+  cuts into an obstacle gets the least-push direction, ties to the right.
+- Subproblem: soft half-spaces, one slack per keep-out interval charged
+  ``slack_weight`` per metre (an exact penalty), so it stays feasible when
+  the linearisation leaves no room; a trust region ``|r_k - r_k,ref| <=
+  radius`` per axis at every interior node.
+- Merit: ``fuel + slack_weight * violation``, the violation summed per
+  interval from the chord distances minus the ZOH bulge (`violation`),
+  the true non-convex quantity the half-spaces linearise. The subproblem
+  predicts ``merit(ref) - (fuel + slack_weight * sum(slack))``; the
+  actual decrease is ``merit(ref) - merit(candidate)`` with the bulges of
+  the reference (what the rows model). Ratio < ``accept_ratio``: rejected,
+  radius halved; < ``shrink_ratio``: accepted, halved; > ``grow_ratio``:
+  accepted, doubled up to ``max_trust_radius_m`` (which also bounds how
+  many pairs are within reach and get rows, so the solve time).
+- Convergence: the predicted decrease is at most ``fuel_tol_rel`` of the
+  merit and the reference passes the continuous-time checks. The result
+  is the accepted iterate of least fuel that passes them (so the iteration
+  limit still returns a valid plan, with ``converged`` False); without one
+  (a local minimum of the violation) `InfeasibleMission` is raised.
 - Margins: obstacles are inflated by ``obstacle_margin_m`` and the
   separation by ``separation_margin_m``, plus the ZOH bulge of each
-  interval (`keepout`). If a converged plan still fails the
-  continuous-time check, the margin grows by the shortfall plus 5 mm and
-  the iterations go on.
-- Every iterate's losslessness (max sigma - |u|) is recorded.
+  interval (`keepout`).
+- Every iterate's losslessness (max sigma - |u|) is recorded, rejected
+  candidates included.
 """
 
 from __future__ import annotations
