@@ -43,6 +43,8 @@ class PlannerSettings:
         qp_solver: qpsolvers' name of the QP solver.
         azimuth_facets, elevation_facets: size of the polyhedral thrust set.
         tf_tolerance: relative tolerance of the tf searches.
+        qp_options: extra keyword settings for the QP solver, as (name,
+            value) pairs (e.g. OSQP's ``eps_abs``, ``polish``, ``time_limit``).
     """
 
     backend: str = "clarabel"
@@ -51,6 +53,7 @@ class PlannerSettings:
     azimuth_facets: int = 8
     elevation_facets: int = 4
     tf_tolerance: float = 0.01
+    qp_options: tuple[tuple[str, float | bool], ...] = ()
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
@@ -95,7 +98,7 @@ def _solve(
             m, s.azimuth_facets, s.elevation_facets, tuple(exclude)
         )
         build_s = time.perf_counter() - t0
-        solution = solve_qpsolvers(program, s.qp_solver, warm_start)
+        solution = solve_qpsolvers(program, s.qp_solver, warm_start, dict(s.qp_options))
     return _Solved(m, solution, build_s) if solution.status.feasible else None
 
 

@@ -58,6 +58,15 @@ REASONS = ("infeasible", "late", "lossy", "solver_failed", "bad_state", "outside
 """Why a replan is rejected."""
 
 
+OSQP_OPTIONS: tuple[tuple[str, float | bool], ...] = (
+    ("eps_abs", 1e-4),
+    ("eps_rel", 1e-4),
+    ("polish", True),
+)
+"""OSQP for replans: polished (without it the N = 50 plan is 8 cm off the
+exact QP optimum at qpsolvers' defaults; with it 2e-6 m, same time)."""
+
+
 class Arrival(enum.Enum):
     """How a replan chooses the arrival time."""
 
@@ -129,14 +138,18 @@ class ReplanSettings:
     def planner(self) -> PlannerSettings:
         """The planner settings of the chosen backend.
 
-        Clarabel stops after one period of wall time (a replan that long is
-        late anyway, and the setpoint loop waits for it): a runaway solve
-        can never starve the vehicle's 0.4 s offboard-loss limit.
+        Clarabel and OSQP stop after one period of wall time (a replan that
+        long is late anyway, and the setpoint loop waits for it): a runaway
+        solve can never starve the vehicle's 0.4 s offboard-loss limit.
         """
         clarabel = ClarabelSettings(time_limit_s=self.period_s)
+        options: tuple[tuple[str, float | bool], ...] = ()
+        if self.qp_solver == "osqp":  # unpolished OSQP is cm off at N = 50
+            options = OSQP_OPTIONS + (("time_limit", self.period_s),)
         return PlannerSettings(
-            backend=self.backend, qp_solver=self.qp_solver, clarabel=clarabel
-        )
+            backend=self.backend, qp_solver=self.qp_solver, clarabel=clarabel,
+            qp_options=options,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,16 @@ def available_solvers() -> list[str]:
 
 
 def solve_qpsolvers(
-    p: ConeProgram, solver: str = "clarabel", initvals: np.ndarray | None = None
+    p: ConeProgram,
+    solver: str = "clarabel",
+    initvals: np.ndarray | None = None,
+    options: dict[str, object] | None = None,
 ) -> ConeSolution:
     """Solve ``min 1/2 z'Pz + q'z, A_eq z = b_eq, G z <= h`` with ``solver``.
 
     ``initvals`` is the initial guess of z (a warm start: OSQP uses it,
-    interior-point solvers ignore it).
+    interior-point solvers ignore it); ``options`` go to the solver as
+    keyword settings.
 
     The zero-cone rows of ``p`` are the equalities, the nonnegative rows
     the inequalities. qpsolvers reports no infeasibility certificate, so a
@@ -52,7 +56,9 @@ def solve_qpsolvers(
     t0 = time.perf_counter()
     with warnings.catch_warnings():  # the status below says what they would
         warnings.simplefilter("ignore")
-        sol = qpsolvers.solve_problem(problem, solver=solver, initvals=initvals)
+        sol = qpsolvers.solve_problem(
+            problem, solver=solver, initvals=initvals, **(options or {})
+        )
     solve_s = time.perf_counter() - t0
     found = bool(sol.found) and sol.x is not None
     n = p.shape[1]
