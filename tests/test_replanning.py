@@ -216,7 +216,7 @@ def test_first_thrust_joins_the_replaced_plan_under_a_rate_limit():
 def test_qp_backend_replans_warm_started(flown):
     """The QP backend (OSQP, warm start from the current plan) replans the tail."""
     m, p = flown
-    r = _replanner(m, p, backend="qpsolvers", qp_solver="osqp")
+    r = _replanner(m, p, backend="qpsolvers", qp_solver="osqp", rate_hz=1.0)
     k = 30
     warm = r._warm_start(p.t[k], m.with_steps(m.steps - k).with_tf(m.tf - p.t[k]))
     assert warm.shape == (3 * (m.steps - k + 1) + 3 * (m.steps - k),)
