@@ -10,8 +10,11 @@ follows them (`offboard.vehicle_clock`).
 
 Nothing a datagram says is believed blindly: messages of other systems,
 non-finite or out-of-range fields, a quaternion that is not a unit one,
-time stamps more than ``MAX_STAMP_JUMP_S`` from the vehicle clock (which
-would throw the clock, and every deadline with it, off) and repeated
+time stamps more than ``MAX_STAMP_JUMP_S`` before the newest one or
+further ahead of it than the wall time since allows (they would throw the
+clock, and every deadline with it, off; judged against the newest stamp,
+not the extrapolated clock, so a clock estimate gone wrong cannot lock
+out the real telemetry for good) and repeated
 motion-capture fixes are dropped and counted in ``rejections``
 (`offboard.rejections`); nothing of the state changes. A vehicle that
 reboots mid-session therefore goes silent to the runner (telemetry lost).
@@ -44,11 +47,18 @@ from protocol.modes import BaseMode, LandedState, mode_name
 ESTIMATOR_MOCAP = 6
 AUTOPILOT_COMPONENT = 1
 MAX_STAMP_JUMP_S = 2.0
-"""Largest believable distance of a telemetry stamp from the vehicle clock, s."""
+"""Largest believable step of a telemetry stamp from the newest one, s, beyond
+what the wall time since then allows (see `VehicleState._believable`)."""
+MAX_CLOCK_RATE = 10.0
+"""Vehicle s per wall s a stamp may have advanced by at most (the SITL runs at
+up to a few times real time)."""
 MAX_POSITION_M = 1000.0
 """Largest believable position coordinate, m (anything further is corrupt)."""
 MAX_SPEED_M_S = 100.0
 """Largest believable velocity component, m/s."""
+IDENTIFY_AFTER = 20
+"""Telemetry messages (besides a heartbeat) a system must send to be taken
+for the vehicle (0.2 s of a PX4 stream)."""
 MAX_QUEUED = 256
 """Fixes and ACKs kept between two reads at most (a flood cannot grow memory)."""
 
@@ -84,12 +94,15 @@ class VehicleState:
         self.acks: deque[CommandAck] = deque(maxlen=MAX_QUEUED)
         self.texts: deque[str] = deque(maxlen=50)
         self._last_fix_t: float | None = None
+        self._newest_stamp: tuple[float, float] | None = None  # (wall s, vehicle s)
+        self._rx_wall = 0.0
+        self._candidates: dict[int, list] = {}  # sysid: [heartbeat?, telemetry]
 
     def accept(self, rx: Received, wall: float) -> None:
         """Take one received message (others' traffic is ignored)."""
-        if self.system_id is None and isinstance(rx.message, Heartbeat):
-            if rx.src_component == AUTOPILOT_COMPONENT and rx.message.type != 6:
-                self.system_id = rx.src_system  # the first vehicle heard (not a GCS)
+        self._rx_wall = wall
+        if self.system_id is None:
+            self._identify(rx)
         handler = self._HANDLERS.get(type(rx.message))
         if rx.src_system != self.system_id:
             if handler is not None and self.system_id is not None:
@@ -97,6 +110,24 @@ class VehicleState:
             return
         if handler is not None:
             handler(self, rx, wall)
+
+    def _identify(self, rx: Received) -> None:
+        """Pick the vehicle: the first autopilot that streams.
+
+        A system is taken once it has sent an autopilot heartbeat (not a
+        GCS's) and ``IDENTIFY_AFTER`` telemetry messages, so that a stray
+        frame of another system (a fuzzer, a second vehicle's odd frame)
+        cannot take the vehicle's place; with ``--sysid`` this is skipped.
+        """
+        seen = self._candidates.setdefault(rx.src_system, [False, 0])
+        msg = rx.message
+        if isinstance(msg, Heartbeat):
+            seen[0] |= rx.src_component == AUTOPILOT_COMPONENT and msg.type != 6
+        elif isinstance(msg, Attitude | AttitudeQuaternion | LocalPositionNed):
+            seen[1] += 1
+        if seen[0] and seen[1] >= IDENTIFY_AFTER:
+            self.system_id = rx.src_system
+            self._candidates.clear()
 
     def _reject(self, rx: Received, kind: str, detail: str) -> None:
         name = rx.message.mavlink_name  # type: ignore[union-attr]
@@ -107,15 +138,21 @@ class VehicleState:
         if not all(math.isfinite(v) for v in values):
             self._reject(rx, "non_finite", f"fields {values}")
             return False
-        if self.clock.synced and abs(t - self.clock.now()) > MAX_STAMP_JUMP_S:
-            now = self.clock.now()
-            self._reject(rx, "time_jump", f"stamp {t:.3f} s, clock {now:.3f} s")
-            return False
+        newest = self._newest_stamp
+        if newest is not None:
+            elapsed = max(0.0, self._rx_wall - newest[0])
+            ahead = MAX_STAMP_JUMP_S + MAX_CLOCK_RATE * elapsed
+            if not newest[1] - MAX_STAMP_JUMP_S <= t <= newest[1] + ahead:
+                why = f"stamp {t:.3f} s, newest {newest[1]:.3f} s"
+                self._reject(rx, "time_jump", why)
+                return False
         return True
 
     def _stamp(self, t: float) -> None:
         self.clock.observe(t)
         self.last_telemetry_t = max(t, self.last_telemetry_t or t)
+        if self._newest_stamp is None or t >= self._newest_stamp[1]:
+            self._newest_stamp = (self._rx_wall, t)
 
     def _heartbeat(self, rx: Received, wall: float) -> None:
         if rx.src_component != AUTOPILOT_COMPONENT:

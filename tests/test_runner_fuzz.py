@@ -48,6 +48,7 @@ def _synced_state() -> tuple[VehicleState, Codec, list[str]]:
                               q_ned_frd=(float("nan"),) * 4,
                               estimator_type=6)),
     ]  # fmt: skip
+    good[1:1] = [good[1]] * 20  # a vehicle is taken for one once it streams
     for frame in good:
         for rx in runner.decode(frame):
             state.accept(rx, 0.0)
@@ -140,7 +141,8 @@ def test_fuzzed_flight_completes_unaffected():
     """Table 4.2 flown while hostile datagrams come from the vehicle's address.
 
     Through a relay that speaks from the vehicle's address, about 2,000
-    hostile datagrams per second of every kind, and a 2,000-datagram burst
+    hostile datagrams per second of every kind from before the runner picks
+    its vehicle to the end, and a 2,000-datagram burst
     (flood) mid-mission; meanwhile a stranger on another port sends another
     vehicle's heartbeats. The flight completes within the tracking bound of
     the clean flight tests, the runner still talks to its vehicle, and the
@@ -164,20 +166,24 @@ def test_fuzzed_flight_completes_unaffected():
             port = flight.runner.link.local_address[1]
             while not any("connected" in line for line in flight.log):
                 assert thread.is_alive()
+                for _ in range(20):  # while it picks its vehicle, too
+                    relay.inject(hostile.next())
                 time.sleep(0.01)
             stranger = threading.Thread(
                 target=_stranger, args=(port, stop, stranger_sent)
             )
             stranger.start()
-            flooded = False
+            # made beforehand: made in the burst it would hold the GIL from the
+            # runner's thread (a test artefact, not a flood)
+            burst = [hostile.next() for _ in range(2000)]
             while thread.is_alive():
                 for _ in range(20):
                     relay.inject(hostile.next())
                 time.sleep(0.01)
-                if not flooded and any(" s mission " in line for line in flight.log):
-                    flooded = True
-                    for _ in range(2000):
-                        relay.inject(hostile.next())
+                if burst and any(" s mission " in line for line in flight.log):
+                    for data in burst:
+                        relay.inject(data)
+                    burst = []
             thread.join(timeout=60)
             stop.set()
             stranger.join(timeout=5)
@@ -186,9 +192,11 @@ def test_fuzzed_flight_completes_unaffected():
         stop.set()
         if "relay" in holder:
             holder["relay"].close()
-    assert out["outcome"] == "completed", (out["reason"], flight.log[-30:])
+    progress = [line for line in flight.log if line.startswith("t=")]
+    assert out["outcome"] == "completed", (out["reason"], progress[-8:])
     assert out["tracking_rms_m"] < 0.15 and out["final_error_m"] < 0.05
     assert peer == ("127.0.0.1", relay.port)  # the stranger redirected nothing
+    assert any(line == "connected to system 1" for line in flight.log)
     assert relay.injected > 10_000 and stranger_sent[0] > 1000
     assert all(hostile.sent[k] > 1000 for k in KINDS)
     rejected = out["rejected"]
@@ -237,3 +245,21 @@ def test_reordered_frames_are_not_counted_as_lost():
         while len(got) < 5:
             got += runner.recv(1.0)
         assert runner.stats().peers[(1, 1)].lost == 1
+
+
+def test_hostile_systems_do_not_get_picked_as_the_vehicle():
+    """Random systems' heartbeats and telemetry: the vehicle is the one streaming."""
+    state = VehicleState(None)
+    codec = Codec(245, 191)
+    hostile = HostileDatagrams(1, seed=5, vehicle_time_s=lambda: 10.0)
+    beat = VEHICLE.encode(Heartbeat(type=2, autopilot=12, base_mode=0,
+                                    custom_mode=0, system_status=3))  # fmt: skip
+    for k in range(3000):
+        data = hostile.next()
+        if k >= 2000 and k % 20 == 0:  # the vehicle starts streaming late
+            ms = 10_000 + k
+            data = beat if k == 2000 else VEHICLE.encode(
+                Attitude(time_boot_ms=ms, roll=0.0, pitch=0.0, yaw=0.0))  # fmt: skip
+        for rx in codec.decode(data):
+            state.accept(rx, 0.0)
+    assert state.system_id == 1

@@ -94,7 +94,10 @@ def in_process(name: str, *sitl_args: str, during=None, **config) -> Row:
         fs = _failsafe_after_last_setpoint(events, d / "s.tlog")
         if summary["outcome"] == "completed":
             fs = None
-        return Row(name, summary["outcome"], fs, summary["tracking_rms_m"],
+        outcome = summary["outcome"]
+        if summary.get("reason"):
+            outcome += f": {summary['reason']}"
+        return Row(name, outcome, fs, summary["tracking_rms_m"],
                    _files_intact(d / "r.tlog"))  # fmt: skip
 
 
