@@ -1,0 +1,120 @@
+"""Benchmark: in-flight replanning latency and fuel on the thesis missions.
+
+Each thesis mission (Tables 4.2, 4.3) is planned on N = 30 and N = 50 steps
+and flown by the real runner with ``--replan 20`` against a real SITL
+process over UDP on 127.0.0.1 (cf1-2014, 1 mm mocap noise, at
+``--speed``; 1 = real time, where vehicle and wall latencies agree), once
+with the Clarabel SOCP backend and once with the warm-started QP backend
+(qpsolvers + OSQP). Printed per flight: replans accepted and rejected,
+the latency of every replan attempt (median, p99, max, in wall ms: the
+runner measures on the vehicle clock, divided here by the speed-up), the
+misses of the 50 ms deadline (vehicle time), the setpoint rate and worst
+lateness, and the fuel of the accepted replans against Clarabel's optimum
+of the same remaining missions, re-solved afterwards in this process.
+
+    python tools/bench_replan.py [--speed 1] [--missions table_4_2 table_4_3]
+                                 [--steps 30 50] [--backends clarabel qpsolvers]
+
+Targets: p99 <= 25 ms, zero missed deadlines at 20 Hz.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from offboard.mission_file import resolve_mission
+from offboard.planning import InfeasibleMission, SolverFailed, plan
+from offboard.replanning import ReplanSettings
+from offboard.runner import FlyConfig, Runner
+
+
+def mission_on(name: str, steps: int, folder: Path) -> Path:
+    """A copy of the shipped mission ``name`` planned on ``steps`` intervals."""
+    text = resolve_mission(name).read_text()
+    text, n = re.subn(r"(?m)^steps\s*=\s*\d+", f"steps = {steps}", text)
+    if n != 1:
+        raise SystemExit(f"{name}: expected one 'steps =' line")
+    path = folder / f"{name}_n{steps}.toml"
+    path.write_text(text.replace(f'name = "{name}"', f'name = "{name}_n{steps}"'))
+    return path
+
+
+def fly(mission: Path, backend: str, speed: float) -> tuple[Runner, dict]:
+    """One flight with replanning at 20 Hz; the runner after it and its summary."""
+    settings = ReplanSettings(backend=backend, qp_solver="osqp")
+    runner = Runner(FlyConfig(mission=str(mission), connect="udpin:127.0.0.1:0",
+                              replan=settings))  # fmt: skip
+    port = runner.link.local_address[1]
+    start = runner.mission.start_position
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
+           "--link", f"udpout:127.0.0.1:{port}", "--speed", str(speed),
+           "--start", str(start[0]), str(start[1]), "0",
+           "--mocap-noise", "0.001", "--seed", "1"]  # fmt: skip
+    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    try:
+        summary = runner.run()
+    finally:
+        sitl.terminate()
+        sitl.wait(timeout=10)
+    return runner, summary
+
+
+def fuel_vs_clarabel(runner: Runner, samples: int = 40) -> float:
+    """Median fuel of accepted replans over Clarabel's, same remaining missions."""
+    assert runner.replanning is not None
+    accepted = [r for r in runner.replanning.results if r.accepted]
+    ratios = []
+    for r in accepted[:: max(1, len(accepted) // samples)]:
+        try:
+            reference = plan(r.remaining.mission)
+        except (InfeasibleMission, SolverFailed):
+            continue
+        ratios.append(r.plan.fuel / reference.fuel)
+    return float(np.median(ratios)) if ratios else float("nan")
+
+
+def main() -> None:
+    """Fly every combination and print one line each."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--speed", type=float, default=1.0)
+    parser.add_argument("--missions", nargs="+", default=["table_4_2", "table_4_3"])
+    parser.add_argument("--steps", nargs="+", type=int, default=[30, 50])
+    parser.add_argument("--backends", nargs="+", default=["clarabel", "qpsolvers"])
+    args = parser.parse_args()
+    print(f"replanning at 20 Hz (deadline 50 ms), SITL cf1-2014 at {args.speed:g}x, "
+          "latencies in wall ms")  # fmt: skip
+    print(f"{'mission':10s} {'N':>3s} {'backend':14s} {'outcome':10s} {'acc':>4s} "
+          f"{'rejected':24s} {'med':>6s} {'p99':>6s} {'max':>6s} {'miss':>4s} "
+          f"{'Hz':>5s} {'late':>5s} {'fuel/clar':>9s}")  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.missions:
+            for steps in args.steps:
+                path = mission_on(name, steps, Path(tmp))
+                for backend in args.backends:
+                    runner, s = fly(path, backend, args.speed)
+                    r = s.get("replan") or {}
+                    lat = np.asarray(runner.replanning.replanner.latencies_s)
+                    wall = 1e3 * lat / args.speed
+                    rejected = {k: v for k, v in r.get("rejected", {}).items() if v}
+                    label = "clarabel" if backend == "clarabel" else "qpsolvers:osqp"
+                    ratio = 1.0 if backend == "clarabel" else fuel_vs_clarabel(runner)
+                    loop = s["loop"]
+                    print(f"{name:10s} {steps:3d} {label:14s} {s['outcome']:10s} "
+                          f"{r.get('accepted', 0):4d} {str(rejected):24s} "
+                          f"{np.median(wall):6.1f} {np.percentile(wall, 99):6.1f} "
+                          f"{wall.max():6.1f} {r.get('deadline_misses', 0):4d} "
+                          f"{loop.get('rate_hz', float('nan')):5.1f} "
+                          f"{loop.get('late_max_ms', float('nan')):5.0f} "
+                          f"{ratio:9.4f}", flush=True)  # fmt: skip
+    print("targets: p99 <= 25 ms, zero missed deadlines at 20 Hz")
+
+
+if __name__ == "__main__":
+    main()
