@@ -227,3 +227,68 @@ def test_qp_backend_replans_warm_started(flown):
     tail_fuel = p.dt * float(np.sum(p.sigma[k:]))
     assert result.plan.fuel == pytest.approx(tail_fuel, rel=0.05)  # energy optimum
     assert np.abs(result.plan.position[-1] - m.final_position).max() < 1e-3
+
+
+def test_fly_flags_make_the_replan_settings():
+    from offboard.cli import _parser, _replan_settings
+    from offboard.errors import InputError
+
+    args = _parser().parse_args(["fly", "table_4_2", "--replan"])
+    s = _replan_settings(args)
+    assert s.rate_hz == 20.0 and s.arrival is Arrival.FIXED and s.backend == "clarabel"
+    args = _parser().parse_args(
+        ["fly", "table_4_2", "--replan", "10", "--arrival", "min",
+         "--replan-backend", "qpsolvers", "--target-sysid", "42"]
+    )  # fmt: skip
+    s = _replan_settings(args)
+    assert (s.rate_hz, s.arrival, s.backend) == (10.0, Arrival.MIN, "qpsolvers")
+    assert _replan_settings(_parser().parse_args(["fly", "table_4_2"])) is None
+    with pytest.raises(InputError, match="--target-sysid"):
+        _replan_settings(_parser().parse_args(["fly", "x", "--target-sysid", "3"]))
+    with pytest.raises(InputError, match="replan.rate_hz"):
+        ReplanSettings(rate_hz=0.0)
+
+
+def test_follow_target_local_convention_on_the_wire():
+    """lat/lon carry local NED north/east in mm, alt is up: read by pymavlink too."""
+    from pymavlink.dialects.v20 import common
+
+    from offboard.target import follow_target_message, target_from_message
+    from protocol.codec import Codec
+
+    pos, vel = np.array([1.234, -0.5, 1.7]), np.array([0.3, 0.1, -0.05])  # world ENU
+    frame = Codec(42, 1).encode(follow_target_message(1500, pos, vel))
+    theirs = common.MAVLink(None).parse_char(frame)
+    assert theirs.get_type() == "FOLLOW_TARGET"
+    assert (theirs.lat, theirs.lon) == (-500, 1234)  # north = y, east = x, in mm
+    assert theirs.alt == pytest.approx(1.7)
+    assert theirs.vel == pytest.approx([0.1, 0.3, 0.05])  # NED
+    assert theirs.est_capabilities == 3
+    (rx,) = Codec(245, 191).decode(frame)
+    state = target_from_message(rx.message, 7.0)
+    assert np.allclose(state.position_world, pos, atol=5e-4)
+    assert np.allclose(state.velocity_world, vel, atol=1e-6)
+    later, v = state.predicted(8.0)
+    assert np.allclose(later, pos + vel, atol=5e-4) and np.allclose(v, vel)
+    held, v = state.predicted(9.0, now=8.5)  # not heard for 1.5 s: held
+    assert np.allclose(held, pos, atol=5e-4) and not v.any()
+
+
+def test_accepted_replans_are_in_the_recording(tmp_path, flown):
+    from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
+
+    m, p = flown
+    r = _replanner(m, p)
+    path = tmp_path / "replans.rrd"
+    rec = FlightRecorder(path)
+    for ts in (p.t[10], p.t[20]):
+        result = r.replan(ts, *p.sample(ts)[:2], deadline_s=10.0)
+        assert result.accepted
+        rec.log_replan(100.0 + ts, result.plan, 100.0 + ts)
+    rec.close()
+    back = read_recording(path)
+    assert REPLANS_PATH in back.entity_paths
+    assert back.rows[REPLANS_PATH] == 2
+    assert back.rows["/series/position/x/replans"] == (m.steps - 10 + 1) + (
+        m.steps - 20 + 1
+    )
