@@ -85,9 +85,6 @@ class ReplanSettings:
         arrival: FIXED or MIN (see the module docstring).
         backend: "clarabel" (SOCP) or "qpsolvers" (QP, warm-started).
         qp_solver: qpsolvers' solver name for the QP backend.
-        steps: unused by the replanner itself: the runner plans the mission
-            on N steps (the benchmark's N = 30, 50) and every replan keeps
-            that step on the remaining horizon.
         blend: share of the reference-to-estimate gap closed at a switch.
         lossless_tol: largest accepted ``lossless_gap``, m/s^2.
         max_failures: rejections in a row that end the replanning.
@@ -105,7 +102,6 @@ class ReplanSettings:
     arrival: Arrival = Arrival.FIXED
     backend: str = "clarabel"
     qp_solver: str = "osqp"
-    steps: int | None = None
     blend: float = DEFAULT_BLEND
     lossless_tol: float = 1e-3
     max_failures: int = 20
@@ -117,7 +113,6 @@ class ReplanSettings:
     def __post_init__(self) -> None:
         checks = (
             ("rate_hz", self.rate_hz > 0 and math.isfinite(self.rate_hz), "> 0 Hz"),
-            ("steps", self.steps is None or self.steps >= 2, "None or >= 2"),
             ("blend", 0.0 <= self.blend <= 1.0, "in [0, 1]"),
             ("lossless_tol", self.lossless_tol > 0, "> 0 m/s^2"),
             ("max_failures", self.max_failures >= 1, ">= 1"),
