@@ -12,8 +12,12 @@ mission it then
 2. asks for OFFBOARD (the COMMAND_ACK is taken as the switch: the 1 Hz
    heartbeat would report it up to a second late);
 3. plans a landing from the estimated position and velocity at that
-   instant and flies it (`offboard.flight_plan.landing_from`), then
-   disarms, with every fault check of a normal flight.
+   instant (`offboard.flight_plan.landing_from`, in a worker thread while
+   the hold setpoints go on: planning takes 20-80 ms of wall time, several
+   times that in vehicle time on an accelerated SITL, longer than the
+   vehicle's offboard-loss timeout), starts it as far in as the planning
+   took (the hold kept the vehicle on that path: constant velocity), flies
+   it and disarms, with every fault check of a normal flight.
 
 It never arms: a vehicle that disarms on its own (it landed first) ends the
 takeover. The outcome is ``TAKEN_OVER`` and the summary says
@@ -26,9 +30,11 @@ logic in one place and this branch in its own file.
 
 from __future__ import annotations
 
+import dataclasses
+import threading
 from typing import TYPE_CHECKING
 
-from offboard.flight_plan import Reference, landing_from
+from offboard.flight_plan import FlightPlan, Reference, landing_from
 from offboard.guidance import Setpoint
 from offboard.outcome import Outcome
 from offboard.planning import InfeasibleMission
@@ -44,6 +50,8 @@ TAKEOVER_PRESTREAM_S = 0.5
 """Vehicle s of hold-the-state setpoints before OFFBOARD is asked for: the
 vehicle is descending on its own meanwhile, so shorter than a normal
 pre-stream, yet longer than the offboard-loss timeout (0.4 s)."""
+PLAN_TIMEOUT_S = 3.0
+"""Vehicle s the landing may take to plan before the takeover gives up."""
 
 
 def airborne(state: VehicleState) -> bool:
@@ -81,15 +89,37 @@ def take_over(runner: Runner) -> None:
                           Outcome.OFFBOARD_REJECTED, hold)  # fmt: skip
     t = runner._now()
     est = runner.observer.estimate(t)
-    try:
-        runner.flight = landing_from(runner.mission, est.position_world,
-                                     est.velocity_world, 0.0, 0.0)  # fmt: skip
-    except InfeasibleMission as exc:
-        _end(Outcome.PLAN_INFEASIBLE, f"takeover landing: {exc}")
+    planned: dict[str, object] = {}
+    args = (runner, est.position_world, est.velocity_world, planned)
+    worker = threading.Thread(target=_plan_landing, args=args, daemon=True)
+    worker.start()
+    runner._tick_until(lambda _t: not worker.is_alive(), PLAN_TIMEOUT_S,
+                       Outcome.PLAN_INFEASIBLE, "takeover landing not planned",
+                       hold)  # fmt: skip
+    if "error" in planned:
+        _end(Outcome.PLAN_INFEASIBLE, f"takeover landing: {planned['error']}")
+    lag = runner._now() - t
+    runner.flight = _started_ago(planned["flight"], lag)  # type: ignore[arg-type]
     runner._landing = True
     runner.log.segments = [s.name for s in runner.flight.segments]
     runner.log.armed_t = t
     runner.progress(f"in OFFBOARD: landing from {est.position_world.round(3).tolist()}")
+
+
+def _plan_landing(runner: Runner, position, velocity, out: dict) -> None:
+    """Worker: the landing from (position, velocity), or the planner's error."""
+    try:
+        out["flight"] = landing_from(runner.mission, position, velocity, 0.0, 0.0)
+    except InfeasibleMission as exc:
+        out["error"] = str(exc)
+
+
+def _started_ago(flight: FlightPlan, lag_s: float) -> FlightPlan:
+    """``flight`` with every segment ``lag_s`` earlier (flight time 0 = now)."""
+    segments = tuple(
+        dataclasses.replace(s, start_t=s.start_t - lag_s) for s in flight.segments
+    )
+    return FlightPlan(segments, flight.gravity)
 
 
 def _end(outcome: Outcome, reason: str) -> None:
