@@ -109,7 +109,7 @@ def take_over(runner: Runner) -> None:
 def _plan_landing(runner: Runner, position, velocity, out: dict) -> None:
     """Worker: the landing from (position, velocity), or the planner's error."""
     try:
-        out["flight"] = landing_from(runner.mission, position, velocity, 0.0, 0.0)
+        out["flight"] = landing_from(runner._limited(), position, velocity, 0.0, 0.0)
     except InfeasibleMission as exc:
         out["error"] = str(exc)
 
