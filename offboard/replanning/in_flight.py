@@ -4,7 +4,8 @@ Inline, not in a worker thread, by measurement: a worker running plan()
 in a loop while the main thread ticks every 1 ms stretches the main
 thread's worst gap to 23 ms (p99 5 ms; the GIL is held through most of
 plan(): formulation, checks, the solver call), while inline the setpoint
-loop loses exactly one solve time, 3-5 ms wall with Clarabel at N = 50.
+loop loses exactly one solve time: with Clarabel a median of 4-7 ms wall,
+p99 5-13 ms, on the thesis missions at N = 30-50 (`tools/bench_replan.py`).
 The replan runs *after* a tick's setpoint is sent, so it delays the next
 tick, never the one being sent; at 1x a 10 ms tick absorbs it, at 3x
 (3.3 ms wall ticks) one or two ticks are skipped per replan, far inside
