@@ -296,7 +296,7 @@ class Runner:
         if c.replan is None or self._flown is None or self.flight is None:
             return
         self.replanning = FlightReplanning(
-            self.mission, self._flown, mission_plan, self.flight, c.replan,
+            self._limited(), self._flown, mission_plan, self.flight, c.replan,
             self.state.clock.now, self.target, np.asarray(c.target_offset),
             c.hold_s,
         )  # fmt: skip

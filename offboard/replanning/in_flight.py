@@ -55,7 +55,7 @@ class FlightReplanning:
     """Replans the mission segment of one flight.
 
     Args:
-        mission: the original mission (its room and vehicle for landings).
+        mission: the mission landings are planned in (room, vehicle, jerk limit).
         flown: the mission as flown (margins applied).
         first_plan: the mission plan the flight starts with.
         flight: the flight plan (take-off, mission, hold, landing).
