@@ -63,11 +63,12 @@ def test_killed_runner_failsafe_then_takeover_lands_without_rearm(tmp_path):
     """
     port = _free_port()
     first_tlog, second_tlog = tmp_path / "first.tlog", tmp_path / "second.tlog"
+    sitl_tlog = tmp_path / "sitl.tlog"  # what the vehicle received, kept on SIGTERM
     fly = [sys.executable, "-m", "offboard", "fly", "table_4_2", "--connect",
            f"udpin:127.0.0.1:{port}", "--tlog", str(first_tlog)]  # fmt: skip
     sitl_cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
                 f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start",
-                "-1", "-1", "0", "--seed", "1"]  # fmt: skip
+                "-1", "-1", "0", "--seed", "1", "--tlog", str(sitl_tlog)]  # fmt: skip
     with tempfile.TemporaryFile(mode="w+") as err:
         first = subprocess.Popen(fly, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                  text=True)  # fmt: skip
@@ -102,7 +103,8 @@ def test_killed_runner_failsafe_then_takeover_lands_without_rearm(tmp_path):
     assert texts.count("armed") == 1, events  # never re-armed
     assert not _arm_commands(second_tlog)
     t_kill_failsafe = failsafe_time(events)
-    last_first = setpoint_stamps(first_tlog).max()
+    received = setpoint_stamps(sitl_tlog)  # the killed runner's own tlog lacks its
+    last_first = received[received < t_kill_failsafe].max()  # unflushed tail
     assert t_kill_failsafe is not None and 0 < t_kill_failsafe - last_first <= 0.5
     offboard_again = [t for t, text in events if text == "mode OFFBOARD"]
     assert len(offboard_again) == 2 and offboard_again[1] > t_kill_failsafe
