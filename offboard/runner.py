@@ -161,6 +161,7 @@ class Runner:
         self._last_u = np.zeros(3)
         self._in_flight = False
         self._landing = False
+        self._landing_job: tuple[threading.Thread, dict[str, object]] | None = None
         self._next_progress = 0.0
         self._fuel_tick: tuple[float, float] | None = None
         self._flown: Mission | None = None
@@ -402,6 +403,7 @@ class Runner:
         """
         clock = self.state.clock
         period = 1.0 / self.config.rate_hz
+        self._receive(0.0)  # what queued while the last phase planned: a fresh clock
         start = clock.now()
         t = math.ceil(start / period) * period
         while True:
@@ -434,7 +436,7 @@ class Runner:
     def _flight_setpoint(self, t: float) -> Setpoint:
         assert self.flight is not None
         if self.stop.is_set() and not self._landing:
-            self._land_now(t)
+            self._land_now(t)  # flies on until the landing is planned
         ft = t - self._flight_t0
         if self.member is not None:
             self._pass_gate(t, ft)
@@ -479,14 +481,40 @@ class Runner:
             return ""
 
     def _land_now(self, t: float) -> None:
-        est = self.observer.estimate(t)
-        ft = t - self._flight_t0
-        self.progress("interrupted: landing")
-        self.flight = landing_from(self._limited(), est.position_world,
-                                   est.velocity_world, 0.0, ft)  # fmt: skip
+        """Ctrl-C in flight: plan a landing from the state now, then fly it.
+
+        The landing is planned in a worker thread (20-80 ms of wall time,
+        several times that in vehicle time on an accelerated SITL: longer
+        than the vehicle's offboard-loss timeout if the ticks waited) while
+        the current plan is flown on; it starts at the flight time it was
+        planned for. A landing that cannot be planned ends the flight, and
+        the vehicle's own failsafe lands it.
+        """
+        if self._landing_job is None:
+            est, ft = self.observer.estimate(t), t - self._flight_t0
+            self.progress("interrupted: landing")
+            out: dict[str, object] = {}
+            args = (est.position_world, est.velocity_world, ft, out)
+            worker = threading.Thread(target=self._plan_landing, args=args, daemon=True)
+            worker.start()
+            self._landing_job = (worker, out)
+            return
+        worker, out = self._landing_job
+        if worker.is_alive():
+            return
+        if "error" in out:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, f"landing: {out['error']}")
+        self.flight = out["flight"]  # type: ignore[assignment]
         self._landing = True
         if self.recorder is not None:
             self.recorder.log_flight_plan(self.flight, self._flight_t0)
+
+    def _plan_landing(self, position, velocity, ft: float, out: dict) -> None:
+        """Worker: the landing from (position, velocity) at flight time ``ft``."""
+        try:
+            out["flight"] = landing_from(self._limited(), position, velocity, 0.0, ft)
+        except InfeasibleMission as exc:
+            out["error"] = str(exc)
 
     def _account(self, ft: float, ref, est, sp: Setpoint) -> None:
         error = float(np.linalg.norm(ref.position - est.position_world))

@@ -14,6 +14,9 @@ import time
 from collections import deque
 from collections.abc import Callable
 
+MIN_SPAN_S = 0.05
+"""Wall time the stamps must span before their slope is trusted, s."""
+
 
 class VehicleClockEstimate:
     """Vehicle time (s) now, from telemetry stamps and a wall clock."""
@@ -46,8 +49,20 @@ class VehicleClockEstimate:
             self._latest = (wall, vehicle_t)
         self._samples.append((wall, vehicle_t))
         self._count += 1
-        if len(self._samples) >= 10 and self._count % 20 == 0:
+        if self._rate_due():
             self._rate = max(1e-3, self._slope())
+
+    def _rate_due(self) -> bool:
+        """Whether to refit the rate now.
+
+        At every stamp while there are few (an accelerated vehicle must not
+        be extrapolated at rate 1 for long), then at every 20th; only once
+        the stamps span ``MIN_SPAN_S`` of wall time.
+        """
+        n = len(self._samples)
+        if n < 3 or self._samples[-1][0] - self._samples[0][0] < MIN_SPAN_S:
+            return False
+        return n < 20 or self._count % 20 == 0
 
     def _slope(self) -> float:
         n = len(self._samples)
