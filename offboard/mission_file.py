@@ -70,19 +70,29 @@ def resolve_mission(name_or_path: str | Path) -> Path:
     )
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission file (or a shipped mission by name)."""
-    path = resolve_mission(path)
+def read_toml(path: Path) -> dict[str, Any]:
+    """The parsed TOML document at ``path`` (a mission or a swarm file).
+
+    Raises:
+        MissionError: the file cannot be read or is not valid TOML.
+    """
     try:
         with open(path, "rb") as f:
-            doc = tomllib.load(f)
-        return mission_from_dict(doc, default_name=path.stem)
+            return tomllib.load(f)
     except OSError as exc:
         raise MissionError(
             "(file)", exc.strerror, "a readable file", str(path)
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise MissionError("(file)", str(exc), "valid TOML", str(path)) from None
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission file (or a shipped mission by name)."""
+    path = resolve_mission(path)
+    doc = read_toml(path)
+    try:
+        return mission_from_dict(doc, default_name=path.stem)
     except MissionError as exc:
         raise exc.with_source(str(path)) from None
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from offboard.mission import MissionError
 from offboard.mission_file import (
     mission_from_dict,
     obstacles_from_list,
+    read_toml,
     resolve_mission,
 )
 from offboard.swarm import Swarm
@@ -40,22 +40,10 @@ _VEHICLE_KEYS |= {"waypoints"}
 _OWN_KEYS = {"[start]": "start", "[final]": "final", "[[waypoints]]": "waypoints"}
 
 
-def _read(path: Path) -> dict[str, Any]:
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except OSError as exc:
-        raise MissionError(
-            "(file)", exc.strerror, "a readable file", str(path)
-        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MissionError("(file)", str(exc), "valid TOML", str(path)) from None
-
-
 def is_swarm_file(path_or_name: str | Path) -> bool:
     """True when the file (or shipped mission) has a ``[[vehicles]]`` table."""
     try:
-        return "vehicles" in _read(resolve_mission(path_or_name))
+        return "vehicles" in read_toml(resolve_mission(path_or_name))
     except MissionError:
         return False
 
@@ -63,7 +51,7 @@ def is_swarm_file(path_or_name: str | Path) -> bool:
 def load_swarm(path_or_name: str | Path) -> Swarm:
     """Read and validate a swarm file (or a shipped one by name)."""
     path = resolve_mission(path_or_name)
-    doc = _read(path)
+    doc = read_toml(path)
     try:
         return swarm_from_dict(doc, default_name=path.stem)
     except MissionError as exc:

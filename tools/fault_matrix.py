@@ -62,6 +62,14 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _sitl(port: int, tlog: Path, err) -> subprocess.Popen:
+    """The cf1-2014 SITL at the mission's start, sending to ``port``, with a tlog."""
+    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
+           f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start", "-1", "-1",
+           "0", "--seed", "1", "--tlog", str(tlog)]  # fmt: skip
+    return subprocess.Popen(cmd, stderr=err, text=True)
+
+
 def _failsafe_after_last_setpoint(events, sitl_tlog: Path) -> float | None:
     t_fs = failsafe_time(events)
     if t_fs is None or not sitl_tlog.exists():
@@ -148,12 +156,7 @@ def killed_runner(sig: int) -> Row:
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         err = tempfile.TemporaryFile(mode="w+")
-        sitl = subprocess.Popen(
-            [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-             f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start", "-1",
-             "-1", "0", "--seed", "1", "--tlog", str(d / "s.tlog")],
-            stderr=err, text=True,
-        )  # fmt: skip
+        sitl = _sitl(port, d / "s.tlog", err)
         try:
             for line in fly.stderr:
                 if " s mission " in line:
@@ -196,12 +199,7 @@ def takeover_row() -> Row:
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
         err = tempfile.TemporaryFile(mode="w+")
-        sitl = subprocess.Popen(
-            [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-             f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start", "-1",
-             "-1", "0", "--seed", "1", "--tlog", str(d / "s.tlog")],
-            stderr=err, text=True,
-        )  # fmt: skip
+        sitl = _sitl(port, d / "s.tlog", err)
         try:
             for line in fly.stderr:
                 if " s hold " in line:
