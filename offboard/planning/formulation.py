@@ -202,36 +202,70 @@ def thrust_blocks(m: Mission, lay: Layout) -> list[Block]:
     ]  # fmt: skip
 
 
-def thrust_rate_block(m: Mission, lay: Layout) -> Block:
-    """``||u_k+1 - u_k|| <= jerk_max dt``, one 4-cone per pair of nodes.
+@dataclass(frozen=True)
+class ThrustSteps:
+    """The thrust steps a jerk limit bounds: ``step = D u + offset``.
+
+    ``D`` as COO triplets over (3 P, 3 N): rows step-major (x, y, z of
+    step p at 3 p .. 3 p + 2), columns the inputs ``u`` in `Layout` order
+    from ``u_0``; ``offset`` (3 P,), m/s^2; ``node`` (P,), each step's node.
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    offset: np.ndarray
+    node: np.ndarray
+
+
+def thrust_rate_steps(m: Mission) -> ThrustSteps:
+    """One step per pair of neighbouring inputs, ``u_k+1 - u_k``, and the ends.
 
     An end at rest joins a hover (``u = -g``): the first and last inputs
-    are held within one step's change of it, so the plan also joins the
-    segments before and after it without a step in the thrust vector. A
-    given ``Mission.start_accel`` (a replan) replaces the hover at the start.
+    are held within one step's change of it, so the plan joins the segments
+    before and after it without a step in the thrust vector. A given
+    ``Mission.start_accel`` (a replan) replaces the hover at the start.
     """
-    n, c, hover = m.steps, m.vehicle.jerk_max * m.dt, -m.gravity
-    start_u = hover if m.start_accel is None else m.start_accel
-    pairs = [(k, k + 1) for k in range(n - 1)]  # (a, b): the cone holds u_b - u_a
+    n, hover = m.steps, -m.gravity
+    k = np.arange(n - 1)
+    pairs = [(k, k + 1, k)]  # (minus column, plus column, node); -1: none
+    offsets = [np.zeros((n - 1, 3))]
     if m.start_accel is not None or not np.any(m.start_velocity):
-        pairs.insert(0, (None, 0))
+        start_u = hover if m.start_accel is None else m.start_accel
+        pairs.insert(0, (np.array([-1]), np.array([0]), np.array([0])))
+        offsets.insert(0, -start_u[None, :])
     if not np.any(m.final_velocity):
-        pairs.append((n - 1, None))
-    terms, b, node = [], np.zeros(4 * len(pairs)), []
-    for i, (a, bb) in enumerate(pairs):
-        rows = 4 * i + 1 + np.arange(3)
-        b[4 * i] = c
-        if bb is None:
-            b[rows] += hover
-        else:
-            terms.append(_term(rows, lay.u0 + 3 * bb + np.arange(3), -1.0))
-        if a is None:
-            b[rows] -= start_u
-        else:
-            terms.append(_term(rows, lay.u0 + 3 * a + np.arange(3), 1.0))
-        node += [a if a is not None else 0] * 4
-    return _block("thrust_rate", Cone.SOC, terms, b, np.array(node), "thrust_rate",
-                  soc_dim=4)  # fmt: skip
+        pairs.append((np.array([n - 1]), np.array([-1]), np.array([n - 1])))
+        offsets.append(hover[None, :])
+    minus, plus, node = (np.concatenate(x) for x in zip(*pairs, strict=True))
+    step = np.arange(len(node))
+    cols = np.concatenate([plus, minus])
+    vals = np.concatenate([np.ones(len(node)), -np.ones(len(node))])
+    used = cols >= 0
+    step, cols, vals = np.tile(step, 2)[used], cols[used], vals[used]
+    axis = np.arange(3)
+    return ThrustSteps(
+        rows=(3 * step[:, None] + axis).ravel(),
+        cols=(3 * cols[:, None] + axis).ravel(),
+        vals=np.repeat(vals, 3),
+        offset=np.concatenate(offsets).ravel(),
+        node=node,
+    )
+
+
+def thrust_rate_block(m: Mission, lay: Layout) -> Block:
+    """``||step_p|| <= jerk_max dt`` (`thrust_rate_steps`), one 4-cone per step."""
+    d = thrust_rate_steps(m)
+
+    def in_cone(r: np.ndarray) -> np.ndarray:  # step row -> row of cone (c, step)
+        return 4 * (r // 3) + 1 + r % 3
+
+    b = np.zeros(4 * len(d.node))
+    b[0::4] = m.vehicle.jerk_max * m.dt
+    b[in_cone(np.arange(len(d.offset)))] = d.offset
+    terms = [(in_cone(d.rows), lay.u0 + d.cols, -d.vals)]
+    return _block("thrust_rate", Cone.SOC, terms, b, np.repeat(d.node, 4),
+                  "thrust_rate", soc_dim=4)  # fmt: skip
 
 
 def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:

@@ -26,7 +26,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from offboard.mission import Mission
-from offboard.planning.formulation import Layout, _block, _term, path_blocks
+from offboard.planning.formulation import (
+    Layout,
+    _block,
+    _term,
+    path_blocks,
+    thrust_rate_steps,
+)
 from offboard.planning.program import Block, Cone, ConeProgram, assemble
 
 
@@ -74,31 +80,18 @@ def polyhedral_thrust_blocks(
 
 
 def thrust_rate_box_block(m: Mission, lay: Layout) -> Block:
-    """``|u_k+1 - u_k|_i <= jerk_max dt / sqrt(3)`` per axis: inside the ball.
+    """``|step_p|_i <= jerk_max dt / sqrt(3)`` per axis: inside the rate ball.
 
-    Ends at rest are tied to hover (a given start u to it) as in
-    `formulation.thrust_rate_block`.
+    The steps are those of `formulation.thrust_rate_steps`.
     """
-    n, c, hover = m.steps, m.vehicle.jerk_max * m.dt / math.sqrt(3), -m.gravity
-    diff = sp.diags([np.ones(n - 1), -np.ones(n - 1)], [1, 0], shape=(n - 1, n))
-    rows, offset = [diff], [np.zeros((n - 1, 3))]
-    unit = sp.csr_matrix(([1.0], ([0], [0])), shape=(1, n))
-    if m.start_accel is not None or not np.any(m.start_velocity):
-        start_u = hover if m.start_accel is None else m.start_accel
-        rows.insert(0, unit)
-        offset.insert(0, -start_u[None, :])
-    if not np.any(m.final_velocity):
-        rows.append(-sp.csr_matrix(([1.0], ([0], [n - 1])), shape=(1, n)))
-        offset.append(hover[None, :])
-    d = sp.kron(sp.vstack(rows), sp.eye(3)).tocoo()  # rows: (pair, axis)
-    off = np.concatenate(offset).ravel()
-    r = np.concatenate([d.row, d.row + d.shape[0]])
-    cols = lay.u0 + np.concatenate([d.col, d.col])
-    vals = np.concatenate([d.data, -d.data])
-    b = np.concatenate([c - off, c + off])
-    node = np.tile(np.repeat(np.arange(d.shape[0] // 3), 3), 2)
-    return _block("thrust_rate_box", Cone.NONNEG, [(r, cols, vals)], b, node,
-                  "thrust_rate")  # fmt: skip
+    d = thrust_rate_steps(m)
+    c = m.vehicle.jerk_max * m.dt / math.sqrt(3)
+    r = np.concatenate([d.rows, d.rows + len(d.offset)])
+    cols = lay.u0 + np.concatenate([d.cols, d.cols])
+    vals = np.concatenate([d.vals, -d.vals])
+    b = np.concatenate([c - d.offset, c + d.offset])
+    return _block("thrust_rate_box", Cone.NONNEG, [(r, cols, vals)], b,
+                  np.tile(np.repeat(d.node, 3), 2), "thrust_rate")  # fmt: skip
 
 
 def build_qp_program(
