@@ -39,7 +39,8 @@ def _start_sitl(port: int, start_xy, speed: float, log: Path) -> subprocess.Pope
     return subprocess.Popen(cmd, stderr=log.open("w"), stdout=subprocess.DEVNULL)
 
 
-def _stop(process: subprocess.Popen) -> None:
+def stop_sitl(process: subprocess.Popen) -> None:
+    """SIGTERM the emulator (it closes its socket and tlog); kill it after 5 s."""
     process.terminate()
     try:
         process.wait(timeout=5)
@@ -86,7 +87,7 @@ def run_demo(
     try:
         summary = runner.run()
     finally:
-        _stop(sitl)
+        stop_sitl(sitl)
     files = [out / "flight.rrd", out / "flight.tlog", out / "sitl.log"]
     files += _write_summary(out, summary)
     from offboard.report import render_report  # matplotlib only when needed

@@ -23,6 +23,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
+from offboard.demo import stop_sitl
 from offboard.outcome import Outcome
 from offboard.swarm_file import load_swarm
 from offboard.swarm_runner import SwarmConfig, SwarmFlight
@@ -73,12 +74,7 @@ def run_swarm_demo(
     try:
         summary = flight.run()
     finally:
-        sitl.terminate()
-        try:
-            sitl.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            sitl.kill()
-            sitl.wait(timeout=5)
+        stop_sitl(sitl)
     names = flight.swarm.vehicle_names
     files = [out / "swarm.rrd", *(out / f"flight-{n}.rrd" for n in names)]
     files += [out / "tlogs" / f"{n}.tlog" for n in names] + [out / "sitl.log"]

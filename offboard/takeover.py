@@ -34,10 +34,9 @@ import dataclasses
 import threading
 from typing import TYPE_CHECKING
 
-from offboard.flight_plan import FlightPlan, Reference, landing_from
+from offboard.flight_plan import FlightPlan, Reference
 from offboard.guidance import Setpoint
 from offboard.outcome import Outcome
-from offboard.planning import InfeasibleMission
 from offboard.vehicle_state import VehicleState
 
 if TYPE_CHECKING:  # the runner imports this module
@@ -90,8 +89,8 @@ def take_over(runner: Runner) -> None:
     t = runner._now()
     est = runner.observer.estimate(t)
     planned: dict[str, object] = {}
-    args = (runner, est.position_world, est.velocity_world, planned)
-    worker = threading.Thread(target=_plan_landing, args=args, daemon=True)
+    args = (est.position_world, est.velocity_world, 0.0, planned)
+    worker = threading.Thread(target=runner._plan_landing, args=args, daemon=True)
     worker.start()
     runner._tick_until(lambda _t: not worker.is_alive(), PLAN_TIMEOUT_S,
                        Outcome.PLAN_INFEASIBLE, "takeover landing not planned",
@@ -104,14 +103,6 @@ def take_over(runner: Runner) -> None:
     runner.log.segments = [s.name for s in runner.flight.segments]
     runner.log.armed_t = t
     runner.progress(f"in OFFBOARD: landing from {est.position_world.round(3).tolist()}")
-
-
-def _plan_landing(runner: Runner, position, velocity, out: dict) -> None:
-    """Worker: the landing from (position, velocity), or the planner's error."""
-    try:
-        out["flight"] = landing_from(runner._limited(), position, velocity, 0.0, 0.0)
-    except InfeasibleMission as exc:
-        out["error"] = str(exc)
 
 
 def _started_ago(flight: FlightPlan, lag_s: float) -> FlightPlan:

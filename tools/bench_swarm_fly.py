@@ -21,19 +21,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from offboard.demo import stop_sitl
 from offboard.runner import FlyConfig, Runner
 from offboard.swarm_demo import start_fleet
 from offboard.swarm_file import load_swarm
 from offboard.swarm_runner import SwarmConfig, SwarmFlight
-
-
-def _stop(p: subprocess.Popen) -> None:
-    p.terminate()
-    try:
-        p.wait(timeout=5)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        p.wait(timeout=5)
 
 
 def peer(speed: float) -> dict:
@@ -47,7 +39,7 @@ def peer(speed: float) -> dict:
     try:
         return r.run()
     finally:
-        _stop(sitl)
+        stop_sitl(sitl)
 
 
 def swarm(speed: float) -> tuple[dict, float]:
@@ -60,7 +52,7 @@ def swarm(speed: float) -> tuple[dict, float]:
         try:
             summary = flight.run()
         finally:
-            _stop(sitl)
+            stop_sitl(sitl)
     return summary, time.monotonic() - started
 
 
