@@ -4,8 +4,8 @@
 planner's public API; see README.md for the rest.
 """
 
-from offboard.mission import Mission, MissionError, TimeMode, VehicleLimits
-from offboard.mission_file import load_mission, shipped_missions
+from offboard.mission.file import load_mission, shipped_missions
+from offboard.mission.model import Mission, MissionError, TimeMode, VehicleLimits
 from offboard.planning import (
     Diagnosis,
     InfeasibleMission,

@@ -2,6 +2,6 @@
 
 import sys
 
-from offboard.cli import main
+from offboard.cli.main import main
 
 sys.exit(main())

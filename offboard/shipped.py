@@ -8,7 +8,7 @@ from pathlib import Path
 
 def shipped_names(folder: str) -> list[str]:
     """Names (without ``.toml``) of the TOML files in ``offboard/<folder>``."""
-    root = resources.files("offboard") / folder
+    root = resources.files("offboard").joinpath(*folder.split("/"))
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
 
 
@@ -21,7 +21,9 @@ def find_file(name_or_path: str | Path, folder: str) -> Path | None:
     path = Path(name_or_path)
     if path.is_file():
         return path
-    shipped = resources.files("offboard") / folder / f"{path.stem}.toml"
+    shipped = resources.files("offboard").joinpath(
+        *folder.split("/"), f"{path.stem}.toml"
+    )
     bare = path.parent == Path(".")
     if bare and path.suffix in ("", ".toml") and shipped.is_file():
         return Path(str(shipped))

@@ -48,6 +48,13 @@ R_NED_FROM_WORLD = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
 R_FRD_FROM_FLU = np.diag([1.0, -1.0, -1.0])
 """``v_frd = R_FRD_FROM_FLU @ v_flu``; symmetric and its own inverse."""
 
+GRAVITY_M_S2 = 9.81
+"""Gravity as the whole project uses it (planner, guidance, SITL), m/s^2."""
+
+GRAVITY_WORLD = np.array([0.0, 0.0, -GRAVITY_M_S2])
+"""Gravity in the world frame (z up), m/s^2; read-only."""
+GRAVITY_WORLD.setflags(write=False)
+
 Q_NED_FROM_WORLD = np.array([0.0, _SQRT_HALF, _SQRT_HALF, 0.0])
 """Quaternion of R_NED_FROM_WORLD: π about ``(1, 1, 0)/√2``."""
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 
 _EPS_T = 1e-9
 """Tolerance (in units of dt) when deciding whether a node is in a window."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from processes import stop
 
-from offboard.runner import FlyConfig, Runner
+from offboard.flight.runner import FlyConfig, Runner
 
 SPEED = 3.0
 """Vehicle time runs this many times faster than wall time in these tests."""
@@ -29,7 +29,8 @@ class Flight:
     def run_in_thread(self) -> tuple[threading.Thread, dict]:
         """Start the flight in a thread; the dict gets the summary at the end."""
         out: dict = {}
-        thread = threading.Thread(target=lambda: out.update(self.runner.run()))
+        fly = lambda: out.update(self.runner.run().to_json())  # noqa: E731
+        thread = threading.Thread(target=fly)
         thread.start()
         return thread, out
 

@@ -8,7 +8,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
-from offboard.attitude import (
+from offboard.guidance.attitude import (
     MIN_TRAVEL_SPEED,
     TYPE_MASK_ATTITUDE,
     TYPE_MASK_YAW_RATE,

@@ -18,7 +18,7 @@ import offboard
 
 START = (-1.0, -1.0, 1.0)
 FINAL = (1.0, 1.0, 2.0)
-TABLE_4_2 = Path(offboard.__file__).parent / "missions" / "table_4_2.toml"
+TABLE_4_2 = Path(offboard.__file__).parent / "mission" / "shipped" / "table_4_2.toml"
 PLAN_KEYS = {
     "status",
     "tf",

@@ -13,9 +13,9 @@ from processes import stop
 
 import offboard
 from offboard.demo import run_demo
+from offboard.flight.runner import FlyConfig
 from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
-from offboard.runner import FlyConfig
 
 pytestmark = pytest.mark.timeout(180)
 

@@ -7,7 +7,7 @@ import pytest
 from cvxpy_oracle import solve_vectorised
 
 import offboard
-from offboard.mission import Corridor, TimeMode, Waypoint
+from offboard.mission.model import Corridor, TimeMode, Waypoint
 
 BASE = offboard.load_mission("table_4_2")
 

@@ -7,7 +7,7 @@ import pytest
 from filterpy.common import Q_continuous_white_noise
 from scipy.linalg import expm
 
-from offboard.estimation import (
+from offboard.guidance.estimation import (
     Estimate,
     ObserverParams,
     VelocityObserver,

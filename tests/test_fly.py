@@ -17,7 +17,7 @@ pytestmark = pytest.mark.timeout(120)
 def test_thesis_missions_fly_from_the_ground_and_back(mission):
     """Take-off, mission, hold, landing, disarm; lands within 5 cm of the goal."""
     with sitl_and_runner(mission) as flight:
-        summary = flight.runner.run()
+        summary = flight.runner.run().to_json()
     assert summary["outcome"] == "completed", summary["reason"]
     assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
     assert summary["final_error_m"] < 0.05
@@ -78,9 +78,9 @@ def test_ctrl_c_in_flight_lands_before_exiting():
 
 def test_no_vehicle_is_a_named_outcome():
     """Nobody answers: NO_VEHICLE after the connect deadline."""
-    from offboard.runner import FlyConfig, Runner
+    from offboard.flight.runner import FlyConfig, Runner
 
     runner = Runner(FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0",
                               connect_timeout_s=0.5))  # fmt: skip
-    summary = runner.run()
+    summary = runner.run().to_json()
     assert summary["outcome"] == "no_vehicle"

@@ -5,10 +5,10 @@ import math
 import numpy as np
 
 import offboard
-from offboard.estimation import Estimate
 from offboard.flight_plan import Reference
-from offboard.guidance import Guidance
-from offboard.thrust_map import load_thrust_map
+from offboard.guidance.estimation import Estimate
+from offboard.guidance.step import Guidance
+from offboard.guidance.thrust_map import load_thrust_map
 from protocol.frames import q_world_flu_from_q_ned_frd
 from protocol.quaternion import q_rotate
 

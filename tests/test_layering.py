@@ -41,4 +41,4 @@ def test_forbidden_imports(folder, forbidden):
 def test_the_checker_sees_imports():
     """The walker finds this project's own imports (so the rule is not vacuous)."""
     planning = imported_packages("offboard/planning")
-    assert any("offboard.mission" in names for names in planning.values())
+    assert any("offboard.mission.model" in names for names in planning.values())

@@ -10,7 +10,7 @@ def test_lossy_laggy_link_still_tracks_within_5_cm():
     """The mission completes with tracking RMS <= 5 cm; the loss is real."""
     impair = ("--loss", "0.2", "--latency", "0.02", "--jitter", "0.005")
     with sitl_and_runner("table_4_2", *impair) as flight:
-        summary = flight.runner.run()
+        summary = flight.runner.run().to_json()
         stats = flight.runner.link.stats()
     assert summary["outcome"] == "completed", summary["reason"]
     assert summary["tracking_rms_m"] <= 0.05

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from offboard.mission import Mission, MissionError, TimeMode
-from offboard.mission_file import (
+from offboard.mission.file import (
     load_mission,
     mission_from_dict,
     resolve_mission,
     shipped_missions,
 )
+from offboard.mission.model import Mission, MissionError, TimeMode
 
 SHIPPED = ["table_4_1", "table_4_2", "table_4_3"]
 

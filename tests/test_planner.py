@@ -10,8 +10,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import offboard
-from offboard.mission import Corridor, Mission, TimeMode, VehicleLimits, Waypoint
-from offboard.planning.formulation import build_program, zoh_matrices
+from offboard.mission.model import Corridor, Mission, TimeMode, VehicleLimits, Waypoint
+from offboard.model import zoh_matrices
+from offboard.planning.formulation import build_program
 
 SHIPPED = ["table_4_1", "table_4_2", "table_4_3"]
 TOL = 1e-6

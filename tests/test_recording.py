@@ -18,7 +18,7 @@ import pytest
 
 from offboard import load_mission, plan
 from offboard.flight_plan import FlightPlan, build_flight, landing_from
-from offboard.mission_file import resolve_mission
+from offboard.mission.file import resolve_mission
 from offboard.recording import (
     FlightRecorder,
     euler_world_deg,
@@ -363,7 +363,7 @@ def test_only_the_recording_module_imports_rerun():
                 names = [node.module]
             if any(n.split(".")[0] == "rerun" for n in names):
                 users.append(str(path.relative_to(ROOT)))
-    assert sorted(set(users)) == ["offboard/recording.py"]
+    assert sorted(set(users)) == ["offboard/recording/flight.py"]
 
 
 def free_port() -> int:

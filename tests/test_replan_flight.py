@@ -68,7 +68,7 @@ def _fly_with_target(mission: str, settings: ReplanSettings, *shape: str):
                          target_link="udpin:127.0.0.1:0") as flight:  # fmt: skip
         sim = _target_sim(flight.runner.target_link.local_address[1], *shape)
         try:
-            return flight.runner.run(), flight
+            return flight.runner.run().to_json(), flight
         finally:
             stop(sim)
 
@@ -82,11 +82,11 @@ def test_a_gust_is_recovered_with_replanning_and_not_without():
     it to the final state.
     """
     with sitl_and_runner("table_4_2", *GUST) as flight:
-        stale = flight.runner.run()
+        stale = flight.runner.run().to_json()
         stale_end = np.asarray(flight.runner.state.position_world)
         final = flight.runner.mission.final_position
     with sitl_and_runner("table_4_2", *GUST, replan=ReplanSettings()) as flight:
-        replanned = flight.runner.run()
+        replanned = flight.runner.run().to_json()
     stale_m = float(np.linalg.norm(stale_end - final))
     assert stale["outcome"] == "tracking_diverged", stale["reason"]
     assert stale_m > 0.05

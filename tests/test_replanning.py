@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from offboard.flight_plan import with_margins
-from offboard.mission import TimeMode
-from offboard.mission_file import load_mission
+from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
+from offboard.mission.file import load_mission
+from offboard.mission.model import TimeMode
 from offboard.planning import plan
 from offboard.replanning import (
     Arrival,
@@ -18,7 +19,6 @@ from offboard.replanning import (
     remaining_mission,
     splice_start,
 )
-from offboard.tracking import Envelope, TrackingController, TrackingGains
 
 
 @pytest.fixture(scope="module")
@@ -230,21 +230,22 @@ def test_qp_backend_replans_warm_started(flown):
 
 
 def test_fly_flags_make_the_replan_settings():
-    from offboard.cli import _parser, _replan_settings
+    from offboard.cli.fly import replan_settings
+    from offboard.cli.main import build_parser
     from offboard.errors import InputError
 
-    args = _parser().parse_args(["fly", "table_4_2", "--replan"])
-    s = _replan_settings(args)
+    args = build_parser().parse_args(["fly", "table_4_2", "--replan"])
+    s = replan_settings(args)
     assert s.rate_hz == 20.0 and s.arrival is Arrival.FIXED and s.backend == "clarabel"
-    args = _parser().parse_args(
+    args = build_parser().parse_args(
         ["fly", "table_4_2", "--replan", "10", "--arrival", "min",
          "--replan-backend", "qpsolvers", "--target-sysid", "42"]
     )  # fmt: skip
-    s = _replan_settings(args)
+    s = replan_settings(args)
     assert (s.rate_hz, s.arrival, s.backend) == (10.0, Arrival.MIN, "qpsolvers")
-    assert _replan_settings(_parser().parse_args(["fly", "table_4_2"])) is None
+    assert replan_settings(build_parser().parse_args(["fly", "table_4_2"])) is None
     with pytest.raises(InputError, match="--target-sysid"):
-        _replan_settings(_parser().parse_args(["fly", "x", "--target-sysid", "3"]))
+        replan_settings(build_parser().parse_args(["fly", "x", "--target-sysid", "3"]))
     with pytest.raises(InputError, match="replan.rate_hz"):
         ReplanSettings(rate_hz=0.0)
 
@@ -253,7 +254,7 @@ def test_follow_target_local_convention_on_the_wire():
     """lat/lon carry local NED north/east in mm, alt is up: read by pymavlink too."""
     from pymavlink.dialects.v20 import common
 
-    from offboard.target import follow_target_message, target_from_message
+    from offboard.replanning.target import follow_target_message, target_from_message
     from protocol.codec import Codec
 
     pos, vel = np.array([1.234, -0.5, 1.7]), np.array([0.3, 0.1, -0.05])  # world ENU

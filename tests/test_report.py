@@ -10,9 +10,9 @@ import pytest
 
 from offboard import load_mission, plan
 from offboard.flight_plan import build_flight
-from offboard.mission_file import resolve_mission
+from offboard.mission.file import resolve_mission
 from offboard.recording import FlightRecorder
-from offboard.report import FIGURES, main_report, render_report
+from offboard.recording.report import FIGURES, main_report, render_report
 
 pytestmark = pytest.mark.timeout(120)
 

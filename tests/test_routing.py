@@ -19,7 +19,7 @@ import pytest
 from fly_harness import SPEED
 from processes import stop
 
-from offboard.runner import FlyConfig, Runner
+from offboard.flight.runner import FlyConfig, Runner
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -56,7 +56,7 @@ def test_runner_flies_the_sitl_through_mavproxy(tmp_path):
         stderr=sitl_log,
     )  # fmt: skip
     try:
-        summary = runner.run()
+        summary = runner.run().to_json()
         peers = set(runner.link.stats().peers)
     finally:
         runner.link.close()

@@ -22,7 +22,7 @@ from fault_checks import (
 )
 from fly_harness import sitl_and_runner
 
-from offboard.outcome import Outcome
+from offboard.flight.outcome import Outcome
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -42,7 +42,7 @@ def fly_with_fault(tmp_path: Path, *sitl_args: str) -> tuple[dict, list, list, P
     with tempfile.TemporaryFile(mode="w+") as err:
         with sitl_and_runner("table_4_2", *sitl_args, "--tlog", str(sitl_tlog),
                              sitl_stderr=err, tlog=runner_tlog) as flight:  # fmt: skip
-            summary = flight.runner.run()
+            summary = flight.runner.run().to_json()
             end = time.monotonic() + 3.0
             while time.monotonic() < end and summary["outcome"] != "completed":
                 err.seek(0)

@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from udp_relay import Relay
 
-from offboard.rejections import Rejections
-from offboard.vehicle_state import VehicleState
+from offboard.flight.rejections import Rejections
+from offboard.flight.vehicle_state import VehicleState
 from protocol.codec import Codec
 from protocol.hostile import KINDS, HostileDatagrams
 from protocol.link import UdpLink

@@ -8,12 +8,12 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from offboard.mission import Corridor, MissionError
-from offboard.mission_file import load_mission, mission_from_dict
-from offboard.obstacles import Box, Cylinder
+from offboard.mission.file import load_mission, mission_from_dict
+from offboard.mission.model import Corridor, MissionError
+from offboard.mission.obstacles import Box, Cylinder
 from offboard.planning import plan
 from offboard.planning.backends.clarabel_ import solve_clarabel
-from offboard.planning.scp import (
+from offboard.planning.nonconvex.scp import (
     ScpSettings,
     _Stack,
     initial_guesses,
@@ -236,7 +236,7 @@ def test_signed_distances_are_exact():
 def test_cli_prints_scp_facts(capsys):
     import json
 
-    from offboard.cli import main
+    from offboard.cli.main import main
 
     assert main(["plan", "box_obstacle"]) == 0
     text = capsys.readouterr().out

@@ -17,7 +17,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 from sitl_harness import running_sitl
 
-from offboard.cli import main as offboard_main
+from offboard.cli.main import main as offboard_main
 from protocol.codec import Codec
 from protocol.messages import (
     AttitudeTarget,

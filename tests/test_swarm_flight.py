@@ -17,10 +17,10 @@ import pytest
 from processes import stop
 
 from offboard.demo import run_demo
+from offboard.mission.swarm_file import load_swarm
 from offboard.recording import read_recording, recording_entity_paths
-from offboard.swarm_file import load_swarm
-from offboard.swarm_runner import SwarmConfig, SwarmFlight
-from offboard.swarm_summary import Tracks, separation
+from offboard.swarm.runner import SwarmConfig, SwarmFlight
+from offboard.swarm.separation import Tracks, separation
 
 pytestmark = pytest.mark.timeout(120)
 SPEED = 1.0
@@ -118,7 +118,7 @@ def test_one_vehicle_lost_the_others_land():
             import threading
 
             out: dict = {}
-            thread = threading.Thread(target=lambda: out.update(flight.run()))
+            thread = threading.Thread(target=lambda: out.update(flight.run().to_json()))
             thread.start()
             while not any("cf4: armed" in line for line in flight.lines):
                 assert thread.is_alive()

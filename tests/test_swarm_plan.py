@@ -7,12 +7,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from offboard.mission import MissionError
+from offboard.mission.model import MissionError
+from offboard.mission.swarm_file import is_swarm_file, load_swarm, swarm_from_dict
 from offboard.planning import plan
-from offboard.planning.keepout import Trajectory, pair_distance
-from offboard.planning.scp import ScpSettings
-from offboard.planning.swarm_planner import plan_swarm
-from offboard.swarm_file import is_swarm_file, load_swarm, swarm_from_dict
+from offboard.planning.nonconvex.keepout import Trajectory, pair_distance
+from offboard.planning.nonconvex.scp import ScpSettings
+from offboard.planning.nonconvex.swarm import plan_swarm
 
 TOL = 1e-6
 
@@ -170,7 +170,7 @@ def test_two_vehicles_with_an_obstacle_swap_around_it():
 def test_cli_plans_a_swarm_file_as_json(capsys):
     import json
 
-    from offboard.cli import main
+    from offboard.cli.main import main
 
     assert main(["plan", "swap4", "--json", "--method", "prioritized"]) == 0
     out = json.loads(capsys.readouterr().out)

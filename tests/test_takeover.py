@@ -17,8 +17,8 @@ from fly_harness import SPEED
 from processes import stop
 from pymavlink import mavutil
 
-from offboard.runner import FlyConfig, Runner
-from offboard.thrust_map import load_thrust_map
+from offboard.flight.runner import FlyConfig, Runner
+from offboard.guidance.thrust_map import load_thrust_map
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -89,7 +89,7 @@ def test_killed_runner_failsafe_then_takeover_lands_without_rearm(tmp_path):
             config = FlyConfig(mission="table_4_2", tlog=second_tlog,
                                connect=f"udpin:127.0.0.1:{port}")  # fmt: skip
             second = Runner(config, progress=log.append)
-            summary = second.run()
+            summary = second.run().to_json()
             time.sleep(0.3)
         finally:
             stop(first)

@@ -9,8 +9,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from offboard.mission import GRAVITY_WORLD, VehicleLimits
-from offboard.tracking import Envelope, TrackingController, TrackingGains
+from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
+from offboard.mission.model import GRAVITY_WORLD, VehicleLimits
 
 LIMITS = VehicleLimits(
     mass=0.019, thrust_min=0.028, thrust_max=0.279, tilt_max=math.radians(45)

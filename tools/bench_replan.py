@@ -22,17 +22,17 @@ from __future__ import annotations
 
 import argparse
 import re
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from offboard.mission_file import resolve_mission
+from offboard.demo.sitl_process import running_sitl
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
+from offboard.mission.file import resolve_mission
 from offboard.planning import InfeasibleMission, SolverFailed, plan
 from offboard.replanning import ReplanSettings
-from offboard.runner import FlyConfig, Runner
 
 
 def mission_on(name: str, steps: int, folder: Path) -> Path:
@@ -51,19 +51,12 @@ def fly(mission: Path, backend: str, speed: float) -> tuple[Runner, dict]:
     settings = ReplanSettings(backend=backend, qp_solver="osqp")
     runner = Runner(FlyConfig(mission=str(mission), connect="udpin:127.0.0.1:0",
                               replan=settings))  # fmt: skip
-    port = runner.link.local_address[1]
+    link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
     start = runner.mission.start_position
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
-           "--link", f"udpout:127.0.0.1:{port}", "--speed", str(speed),
-           "--start", str(start[0]), str(start[1]), "0",
-           "--mocap-noise", "0.001", "--seed", "1"]  # fmt: skip
-    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
-    try:
+    with running_sitl([link], [(start[0], start[1], 0.0)], speed=speed,
+                      extra=("--mocap-noise", "0.001")):  # fmt: skip
         summary = runner.run()
-    finally:
-        sitl.terminate()
-        sitl.wait(timeout=10)
-    return runner, summary
+    return runner, summary.to_json()
 
 
 def fuel_vs_clarabel(runner: Runner, samples: int = 40) -> float:

@@ -3,7 +3,7 @@
 M vehicles start evenly on a circle (radius ``--radius``, hover altitude
 1 m) and each flies to the antipodal point, so every path crosses the
 middle at the same time: the hardest case for the separation. Vehicle,
-room height and separation are those of ``offboard/missions/swap4.toml``;
+room height and separation are those of ``offboard/mission/shipped/swap4.toml``;
 tf grows with the circle (``--tf``) and N = ``--steps`` (40).
 
 For each M in ``--sizes`` and each method ("stacked", "prioritized"),
@@ -30,10 +30,10 @@ import time
 
 import numpy as np
 
+from offboard.mission.swarm import Swarm
+from offboard.mission.swarm_file import load_swarm
 from offboard.planning import PlanningError
-from offboard.planning.swarm_planner import METHODS, plan_swarm
-from offboard.swarm import Swarm
-from offboard.swarm_file import load_swarm
+from offboard.planning.nonconvex.swarm import METHODS, plan_swarm
 
 
 def circle_swap(size: int, radius: float, tf: float, steps: int) -> Swarm:

@@ -1,6 +1,6 @@
 """Benchmark: flying a swarm on 2 cores, setpoint rate and tick cost.
 
-Flies the shipped swap4 (four vehicles) with `offboard.swarm_runner` (one
+Flies the shipped swap4 (four vehicles) with `offboard.swarm.runner` (one
 runner process per vehicle) against the fleet SITL (``sitl --vehicles 4``)
 at each ``--speed``, and a single-vehicle peer flight (Table 4.2, the
 ordinary runner against the ordinary SITL) at the same speed in the same
@@ -15,34 +15,30 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from offboard.demo import stop_sitl
-from offboard.runner import FlyConfig, Runner
-from offboard.swarm_demo import start_fleet
-from offboard.swarm_file import load_swarm
-from offboard.swarm_runner import SwarmConfig, SwarmFlight
+from offboard.demo.sitl_process import running_sitl, stop_sitl
+from offboard.demo.swarm import start_fleet
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
+from offboard.flight.summary import FlightSummary
+from offboard.mission.swarm_file import load_swarm
+from offboard.swarm.runner import SwarmConfig, SwarmFlight
+from offboard.swarm.summary import SwarmSummary
 
 
-def peer(speed: float) -> dict:
+def peer(speed: float) -> FlightSummary:
     """One vehicle, Table 4.2: the runner's summary."""
     r = Runner(FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0"))
     s = r.mission.start_position
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--speed",
-           f"{speed:g}", "--link", f"udpout:127.0.0.1:{r.link.local_address[1]}",
-           "--start", f"{s[0]:g}", f"{s[1]:g}", "0", "--seed", "1"]  # fmt: skip
-    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
-    try:
+    link = f"udpout:127.0.0.1:{r.link.local_address[1]}"
+    with running_sitl([link], [(s[0], s[1], 0.0)], speed=speed):
         return r.run()
-    finally:
-        stop_sitl(sitl)
 
 
-def swarm(speed: float) -> tuple[dict, float]:
+def swarm(speed: float) -> tuple[SwarmSummary, float]:
     """swap4 in the fleet SITL: the swarm summary and the wall time, s."""
     m = load_swarm("swap4").size
     flight = SwarmFlight(SwarmConfig("swap4", ("udpin:127.0.0.1:0",) * m))
@@ -62,8 +58,9 @@ def main() -> None:
     p.add_argument("--speeds", type=float, nargs="+", default=[1.0, 2.0])
     args = p.parse_args()
     for speed in args.speeds:
-        one = peer(speed)
-        s, wall = swarm(speed)
+        one = peer(speed).to_json()
+        summary, wall = swarm(speed)
+        s = summary.to_json()
         peer_ms = one["loop"]["tick_cost_median_ms"]
         costs = list(s["tick_cost_median_ms"].values())
         rates = ", ".join(f"{n} {r:.1f}" for n, r in s["rate_hz"].items())

@@ -19,39 +19,35 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import subprocess
-import sys
 import time
 
 import numpy as np
 
-from offboard.estimation import ObserverParams, VelocityObserver
-from offboard.guidance import Guidance
-from offboard.mission_file import load_mission
+from offboard.demo.sitl_process import running_sitl
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
+from offboard.flight.summary import FlightSummary
+from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID
+from offboard.flight_plan import Reference
+from offboard.guidance.estimation import ObserverParams, VelocityObserver
+from offboard.guidance.step import Guidance
+from offboard.guidance.thrust_map import load_thrust_map
+from offboard.mission.file import load_mission
 from offboard.planning import plan
-from offboard.runner import FlyConfig, Runner
-from offboard.thrust_map import load_thrust_map
 from protocol.codec import Codec
 from protocol.messages import SetAttitudeTarget
 
 
-def fly(mission: str, speed: float) -> dict[str, object]:
+def fly(mission: str, speed: float) -> FlightSummary:
     """One flight with the benchmark's impairments; the runner's summary."""
     runner = Runner(FlyConfig(mission=mission, connect="udpin:127.0.0.1:0",
                               thrust_scale=1.05))  # fmt: skip
-    port = runner.link.local_address[1]
+    link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
     start = runner.mission.start_position
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
-           "--link", f"udpout:127.0.0.1:{port}", "--speed", str(speed),
-           "--start", str(start[0]), str(start[1]), "0",
-           "--mocap-noise", "0.001", "--mocap-latency", "0.01",
-           "--seed", "1"]  # fmt: skip
-    sitl = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
-    try:
+    impaired = ("--mocap-noise", "0.001", "--mocap-latency", "0.01")
+    with running_sitl([link], [(start[0], start[1], 0.0)], speed=speed,
+                      extra=impaired):  # fmt: skip
         return runner.run()
-    finally:
-        sitl.terminate()
-        sitl.wait(timeout=10)
 
 
 def tick_cost(mission_name: str, ticks: int = 2000) -> tuple[float, float]:
@@ -60,10 +56,8 @@ def tick_cost(mission_name: str, ticks: int = 2000) -> tuple[float, float]:
     p = plan(mission)
     guidance = Guidance(mission.vehicle, load_thrust_map("cf1-2014"))
     observer = VelocityObserver(ObserverParams())
-    codec = Codec(245, 191)
+    codec = Codec(OWN_SYSID, OWN_COMPID)
     rng = np.random.default_rng(1)
-    from offboard.flight_plan import Reference
-
     observer.initialize(0.0, p.position[0])
     costs = []
     for k in range(1, ticks):
@@ -96,8 +90,8 @@ def main() -> None:
     for name in args.missions:
         s = fly(name, args.speed)
         med, p99 = tick_cost(name)
-        print(f"{name:10s} {s['outcome']:10s} {100 * s['tracking_rms_m']:7.2f} "
-              f"{100 * s['tracking_max_m']:7.2f} {100 * s['final_error_m']:8.2f} "
+        print(f"{name:10s} {s.outcome.value:10s} {100 * s.tracking_rms_m:7.2f} "
+              f"{100 * s.tracking_max_m:7.2f} {100 * s.final_error_m:8.2f} "
               f"{med:8.3f} {p99:7.3f}")  # fmt: skip
     print("targets: rms <= 2 cm, max <= 5 cm, tick <= 1 ms median")
 

@@ -40,8 +40,8 @@ from fly_harness import SPEED, sitl_and_runner  # noqa: E402
 from processes import stop  # noqa: E402
 from udp_relay import Relay  # noqa: E402
 
+from offboard.flight.runner import FlyConfig, Runner  # noqa: E402
 from offboard.recording import read_recording  # noqa: E402
-from offboard.runner import FlyConfig, Runner  # noqa: E402
 from protocol.hostile import HostileDatagrams  # noqa: E402
 
 
@@ -93,7 +93,7 @@ def in_process(name: str, *sitl_args: str, during=None, **config) -> Row:
                                  sitl_stderr=err, tlog=d / "r.tlog",
                                  **config) as flight:  # fmt: skip
                 if during is None:
-                    summary = flight.runner.run()
+                    summary = flight.runner.run().to_json()
                 else:
                     summary = during(flight)
                 time.sleep(1.0)  # the vehicle's reaction gets into its log
@@ -209,7 +209,7 @@ def takeover_row() -> Row:
             time.sleep(0.3)
             runner = Runner(FlyConfig("table_4_2", connect=f"udpin:127.0.0.1:{port}",
                                       tlog=d / "r2.tlog"))  # fmt: skip
-            summary = runner.run()
+            summary = runner.run().to_json()
             time.sleep(0.5)
         finally:
             stop(fly)

@@ -1,6 +1,7 @@
 r"""Fit a thrust map (command as a polynomial of total force) to a CSV table.
 
-Reads (command, total_force_n) pairs (``offboard.thrust_map.read_thrust_table``:
+Reads (command, total_force_n) pairs
+(``offboard.guidance.thrust_map.read_thrust_table``:
 ``#`` lines are comments, ``# source: ...`` names the source), fits the
 thesis' direction, ``u = c_n F^n + ... + c_0`` (eq. 3.11), by least squares
 (``numpy.polynomial``) for degrees 1 and 2 (and ``--degree`` if other),
@@ -20,11 +21,12 @@ Usage::
 
 The shipped maps were made with (from the repository root)::
 
-    python tools/fit_thrust_map.py offboard/thrust_maps/table_3_1.csv \
+    python tools/fit_thrust_map.py offboard/guidance/thrust_maps/table_3_1.csv \
         --profile cf1-2014 --degree 2 --published=-209780,263090,2870 \
-        --published-label "thesis eq. 3.11" --out offboard/thrust_maps/cf1-2014.toml
-    python tools/fit_thrust_map.py offboard/thrust_maps/forster_cf21.csv \
-        --profile cf21 --degree 4 --out offboard/thrust_maps/cf21.toml \
+        --published-label "thesis eq. 3.11" \
+        --out offboard/guidance/thrust_maps/cf1-2014.toml
+    python tools/fit_thrust_map.py offboard/guidance/thrust_maps/forster_cf21.csv \
+        --profile cf21 --degree 4 --out offboard/guidance/thrust_maps/cf21.toml \
         --note "..." (the note in its header)
 
 Exit codes: 0 done, 2 bad input (the message names the file, line, value).
@@ -40,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard.thrust_map import (
+from offboard.guidance.thrust_map import (
     PolynomialFit,
     ThrustMap,
     ThrustMapError,

@@ -7,7 +7,7 @@
       | walk --center X Y Z --half-size A B C --speed V --seed N
 
 Positions are world m (x East, y North, z Up), speeds m/s; the message
-uses the local convention of `offboard.target` (lat/lon = local NED
+uses the local convention of `offboard.replanning.target` (lat/lon = local NED
 north/east in mm, alt = up in m, vel NED m/s). ``--time-scale K`` runs the
 target K times faster than wall time, to match a SITL at ``--speed K``
 (the runner stamps targets with the vehicle clock). `target_state` is the
@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from offboard.target import follow_target_message  # noqa: E402
+from offboard.replanning.target import follow_target_message  # noqa: E402
 from protocol.codec import Codec  # noqa: E402
 from protocol.link import UdpLink  # noqa: E402
 

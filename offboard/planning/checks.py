@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 from offboard.planning.plan import IntersampleCheck
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 from offboard.planning.formulation import waypoint_node, window_nodes
 
 Feasible = Callable[[Mission, frozenset[str]], bool]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 from offboard.planning.program import Block, Cone, ConeProgram, assemble
 
 _EPS_T = 1e-9
@@ -282,19 +282,6 @@ def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
     q = np.zeros(lay.n)
     q[lay.sigma0 :] = m.dt
     return assemble(blocks, q)
-
-
-def zoh_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact ZOH of the double integrator: ``x_k+1 = A x_k + B (u_k + g)``.
-
-    ``A = [I dt I; 0 I]``, ``B = [dt^2/2 I; dt I]`` for ``x = (r, v)``.
-    The formulation uses the equivalent second differences; this form is
-    for simulation and for checking against ``expm``.
-    """
-    eye = np.eye(3)
-    A = np.block([[eye, dt * eye], [np.zeros((3, 3)), eye]])
-    B = np.vstack([0.5 * dt * dt * eye, dt * eye])
-    return A, B
 
 
 def velocities_from_positions(

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 
 _GOLDEN = (math.sqrt(5) - 1) / 2
 

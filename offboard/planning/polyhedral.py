@@ -25,7 +25,7 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 from offboard.planning.formulation import (
     Layout,
     _block,

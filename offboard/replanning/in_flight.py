@@ -36,13 +36,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from offboard.estimation import Estimate
-from offboard.flight_log import ErrorStats
 from offboard.flight_plan import FLARE_HEIGHT, FlightPlan, Segment, landing_from
-from offboard.mission import Mission
+from offboard.guidance.estimation import Estimate
+from offboard.guidance.tracking_error import ErrorStats
+from offboard.mission.model import Mission
 from offboard.planning import Plan
 from offboard.replanning.replanner import Replanner, ReplanResult, ReplanSettings
-from offboard.target import TargetSource
+from offboard.replanning.target import TargetSource
 
 AFTER_MISSION = ("hold", "land", "touchdown")
 TARGET_SETTLE_S = 3.0

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard.mission import Corridor, Mission, TimeMode, Waypoint
+from offboard.mission.model import Corridor, Mission, TimeMode, Waypoint
 from offboard.planning.formulation import waypoint_node
 
 MIN_STEPS = 3

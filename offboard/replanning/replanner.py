@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.errors import InputError
-from offboard.mission import Mission
+from offboard.mission.model import Mission
 from offboard.planning import InfeasibleMission, Plan, PlannerSettings, SolverFailed
 from offboard.planning import plan as solve_plan
 from offboard.planning.backends.clarabel_ import ClarabelSettings

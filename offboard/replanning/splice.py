@@ -1,7 +1,7 @@
 """Where a replanned path starts, so the commanded setpoint does not jump.
 
 The commanded specific force is ``U = u_ff + Kp e + Kd e' + Ki int(e)``
-with ``e = reference - estimate`` (`offboard.tracking`). At a switch the
+with ``e = reference - estimate`` (`offboard.guidance.tracking`). At a switch the
 new plan's start state becomes the reference. The choices:
 
 - **From the estimate** (``blend = 1``): the errors vanish in one tick, so
@@ -24,7 +24,7 @@ new plan's start state becomes the reference. The choices:
 The feed-forward itself is held continuous by the planner where the
 mission has a thrust-rate limit (``jerk_max``): the new plan's first u is
 within one step's change of the u flown before the switch
-(`offboard.mission.Mission.start_accel`), as between any two nodes of one
+(`offboard.mission.model.Mission.start_accel`), as between any two nodes of one
 plan. The integral term is untouched by a switch.
 """
 

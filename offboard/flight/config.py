@@ -1,0 +1,44 @@
+"""What ``offboard fly`` is asked to do: one frozen `FlyConfig`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from offboard.guidance.attitude import YawMode
+from offboard.replanning.replanner import ReplanSettings
+
+
+@dataclass(frozen=True)
+class FlyConfig:
+    """Everything ``offboard fly`` needs."""
+
+    mission: str
+    connect: str = "udpin:0.0.0.0:14540"
+    profile: str = "cf1-2014"
+    rate_hz: float = 100.0
+    sysid: int | None = None
+    tlog: Path | None = None
+    signing_key: Path | None = None
+    yaw_mode: YawMode = YawMode.HOLD
+    hold_s: float = 3.0
+    thrust_scale: float = 1.0
+    ff_lead_s: float = 0.25  # s: ~ the attitude loop's lag (FlightPlan.reference)
+    ff_lead_z_s: float = 0.05
+    thrust_margin: float = 0.1
+    jerk_max: float = 7.0  # m/s^3: the plans' thrust-vector rate (with_margins)
+    tilt_margin_deg: float = 5.0
+    record: Path | None = None
+    viewer: str | None = None
+    connect_timeout_s: float = 10.0
+    preflight_timeout_s: float = 5.0
+    mode_timeout_s: float = 3.0
+    prestream_s: float = 1.0
+    telemetry_timeout_s: float = 0.5
+    stale_limit_s: float = 0.5
+    tracking_limit_m: float = 0.5
+    start_tolerance_m: float = 0.3
+    replan: ReplanSettings | None = None  # None: no in-flight replanning
+    target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.replanning.target)
+    target_link: str = "udpin:0.0.0.0:14560"  # where FOLLOW_TARGET arrives
+    target_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, world

@@ -1,0 +1,58 @@
+"""A landing planned in a worker thread while the setpoints go on.
+
+Planning a landing from the current state takes 20-80 ms of wall time,
+several times that in vehicle time on an accelerated SITL: longer than the
+vehicle's offboard-loss timeout if the ticks waited. So the landing is
+planned in a thread while the flight streams on (Ctrl-C in flight: the
+current plan; a takeover: hold-the-state setpoints) and is taken once
+ready, starting at the flight time it was planned for.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from offboard.flight_plan import FlightPlan, landing_from
+from offboard.mission.model import Mission
+from offboard.planning import InfeasibleMission
+
+
+class LandingWorker:
+    """One landing of ``mission`` (with the flight's limits), planned in a thread.
+
+    Attributes:
+        flight: the landing once planned (segments from ``start_ft`` on).
+        error: why it could not be planned, once that is known.
+    """
+
+    def __init__(self, mission: Mission):
+        self.mission = mission
+        self.flight: FlightPlan | None = None
+        self.error: str | None = None
+        self._thread: threading.Thread | None = None
+
+    def start(
+        self, position_world: np.ndarray, velocity_world: np.ndarray, start_ft: float
+    ) -> None:
+        """Plan the landing from (position m, velocity m/s) at flight time start_ft."""
+        args = (np.array(position_world), np.array(velocity_world), start_ft)
+        self._thread = threading.Thread(target=self._plan, args=args, daemon=True)
+        self._thread.start()
+
+    @property
+    def started(self) -> bool:
+        """`start` was called."""
+        return self._thread is not None
+
+    @property
+    def done(self) -> bool:
+        """Started and finished: `flight` or `error` is set."""
+        return self._thread is not None and not self._thread.is_alive()
+
+    def _plan(self, position: np.ndarray, velocity: np.ndarray, ft: float) -> None:
+        try:
+            self.flight = landing_from(self.mission, position, velocity, 0.0, ft)
+        except InfeasibleMission as exc:
+            self.error = str(exc)

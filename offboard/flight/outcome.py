@@ -1,0 +1,55 @@
+"""How a flight ends: a named outcome, its exit code, the exception that ends it."""
+
+from __future__ import annotations
+
+import enum
+
+
+class Outcome(enum.Enum):
+    """The result of ``offboard fly``; the value is what the summary prints."""
+
+    COMPLETED = "completed"
+    """Took off, flew the mission, held, landed and disarmed."""
+    INTERRUPTED = "interrupted"
+    """Ctrl-C / SIGTERM: the runner landed the vehicle and disarmed it first."""
+    NO_VEHICLE = "no_vehicle"
+    """No heartbeat from a vehicle before the connect deadline."""
+    PREFLIGHT_FAILED = "preflight_failed"
+    """Stale telemetry, estimator not converged, or the vehicle far from the start."""
+    PLAN_INFEASIBLE = "plan_infeasible"
+    """The mission, take-off or landing could not be planned."""
+    OFFBOARD_REJECTED = "offboard_rejected"
+    """The vehicle refused OFFBOARD within the deadline."""
+    ARM_REJECTED = "arm_rejected"
+    """The vehicle refused to arm within the deadline."""
+    TELEMETRY_LOST = "telemetry_lost"
+    """No telemetry for more than the silence limit (0.5 s) in flight."""
+    ESTIMATOR_STALE = "estimator_stale"
+    """No accepted motion-capture fix for longer than the estimator allows."""
+    OFFBOARD_LOST = "offboard_lost"
+    """The vehicle left OFFBOARD (its failsafe, or a pilot) during the flight."""
+    TRACKING_DIVERGED = "tracking_diverged"
+    """The position error against the plan exceeded the limit."""
+    REPLAN_FAILED = "replan_failed"
+    """In-flight replanning was rejected too often in a row (``--replan``): the
+    runner held where the vehicle was, landed and disarmed."""
+    TAKEN_OVER = "taken_over"
+    """Found flying (a runner restarted mid-flight): took it over, landed, disarmed."""
+    DISARM_FAILED = "disarm_failed"
+    """Landed, but the vehicle did not disarm within the deadline."""
+
+    @property
+    def exit_code(self) -> int:
+        """0 for COMPLETED, 130 for INTERRUPTED (as a shell reports SIGINT), else 1."""
+        if self is Outcome.COMPLETED:
+            return 0
+        return 130 if self is Outcome.INTERRUPTED else 1
+
+
+class FlightEnded(Exception):
+    """Raised inside the session to end the flight with ``outcome`` (and why)."""
+
+    def __init__(self, outcome: Outcome, reason: str):
+        super().__init__(reason)
+        self.outcome = outcome
+        self.reason = reason

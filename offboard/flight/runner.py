@@ -1,0 +1,454 @@
+"""``offboard fly``: the session that flies a mission over MAVLink.
+
+Phases, each with a deadline (vehicle seconds unless said otherwise):
+
+1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
+   the first autopilot heard, or ``--sysid``.
+2. preflight: fresh telemetry, the estimator converged on motion capture,
+   and the vehicle on the ground below the mission's start (then a take-off
+   is planned) or hovering near the start; the whole flight is planned.
+   A vehicle found armed and in the air (a runner restarted mid-flight) is
+   taken over instead and landed (`offboard.flight.takeover`); it is never
+   armed.
+3. pre-stream: idle setpoints (level, zero thrust) for ``prestream_s``;
+   then OFFBOARD is requested (retried every 0.5 s) and the vehicle armed.
+4. fly: take-off, mission, hold, landing and touchdown (`offboard.flight_plan`)
+   at ``rate_hz`` setpoints per vehicle second (`offboard.flight.session`);
+   then disarm.
+
+Faults in flight -- telemetry silent for ``telemetry_timeout_s``, no
+motion-capture fix for ``stale_limit_s``, the vehicle out of OFFBOARD, the
+position error beyond ``tracking_limit_m`` -- end the flight with a named
+`Outcome`: the runner stops sending setpoints and sends one NAV_LAND, so
+the vehicle's own failsafe (its offboard-loss landing) takes over; the
+runner never resumes. Ctrl-C (``stop`` set) in flight plans a landing from
+the current state (`offboard.flight.landing`) and flies it before exiting
+(outcome INTERRUPTED). Input that must not be believed is refused and
+counted (`offboard.flight.vehicle_state`, `offboard.flight.rejections`);
+once the vehicle is heard, a listening link talks to its address only.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from offboard.flight.config import FlyConfig
+from offboard.flight.landing import LandingWorker
+from offboard.flight.outcome import FlightEnded, Outcome
+from offboard.flight.rejections import Rejections
+from offboard.flight.session import Session
+from offboard.flight.summary import FlightLog, FlightSummary
+from offboard.flight.takeover import airborne, take_over
+from offboard.flight.vehicle_link import (
+    OWN_COMPID,
+    OWN_SYSID,
+    SET_MODE_OFFBOARD,
+    VehicleLink,
+)
+from offboard.flight.vehicle_state import VehicleState
+from offboard.flight_plan import (
+    FlightPlan,
+    Reference,
+    build_flight,
+    with_jerk_limit,
+    with_margins,
+)
+from offboard.guidance.estimation import Estimate, VelocityObserver
+from offboard.guidance.step import Guidance, Setpoint
+from offboard.guidance.thrust_map import load_thrust_map
+from offboard.mission.file import load_mission, resolve_mission
+from offboard.mission.model import Mission
+from offboard.planning import InfeasibleMission, Plan, plan
+from offboard.recording import FlightRecorder
+from offboard.replanning.in_flight import FlightReplanning
+from offboard.replanning.target import TargetSource
+from offboard.swarm.member import SwarmMember
+from offboard.swarm.start_gate import hold_at_start
+from protocol.codec import Codec
+from protocol.enums import MavCmd
+from protocol.link import UdpLink
+
+PROGRESS_S = 0.5
+"""Flight-time interval of the progress lines, s."""
+TOUCHDOWN_SLACK_S = 30.0
+"""Vehicle s the flight may outlast its plan (a Ctrl-C landing adds time)."""
+
+
+class Runner:
+    """One flight of one mission against one vehicle.
+
+    Args:
+        config: what to fly, where and how.
+        stop: set to land and end (Ctrl-C).
+        progress: gets one line per event.
+        member: the vehicle's part in a swarm flight (`offboard.swarm.runner`),
+            or None for a flight of its own.
+
+    Raises:
+        MissionError, ValueError, OSError, ProtocolError: bad input (mission,
+            profile, key file, link URL), before anything is sent.
+    """
+
+    def __init__(
+        self,
+        config: FlyConfig,
+        stop: threading.Event | None = None,
+        progress: Callable[[str], None] | None = None,
+        member: SwarmMember | None = None,
+    ):
+        self.config = config
+        self.member = member
+        self.stop = stop or threading.Event()
+        self.progress = progress or (lambda _text: None)
+        self.mission: Mission = (
+            member.mission if member else load_mission(config.mission)
+        )
+        self.thrust_map = load_thrust_map(config.profile).scaled(config.thrust_scale)
+        self.rejections = Rejections(self.progress)
+        self.vehicle = VehicleLink(config.connect, config.sysid, self.rejections,
+                                   config.signing_key, config.tlog)  # fmt: skip
+        self.log = FlightLog(self.mission.name, config.profile)
+        self.session = Session(config, self.vehicle, self.log, self.stop,
+                               self.mission.gravity)  # fmt: skip
+        self.guidance = Guidance(self.mission.vehicle, self.thrust_map,
+                                 yaw_mode=config.yaw_mode)  # fmt: skip
+        self.recorder: FlightRecorder | None = None
+        if config.record is not None or config.viewer is not None:
+            self.recorder = FlightRecorder(config.record, viewer_url=config.viewer)
+        self.flight: FlightPlan | None = None
+        self.replanning: FlightReplanning | None = None
+        self.target: TargetSource | None = None
+        self.target_link: UdpLink | None = (
+            None  # its own socket: the vehicle's is pinned
+        )
+        if config.target_sysid is not None:
+            self.target = TargetSource(config.target_sysid)
+            self.target_link = UdpLink(config.target_link, Codec(OWN_SYSID, OWN_COMPID))
+            self.session.receivers.append(self._receive_target)
+        self._landing_worker = LandingWorker(self._limited())
+        self._landing = False
+        self._takeover = False
+        self._flight_t0 = 0.0
+        self._next_progress = 0.0
+        self._flown: Mission | None = None
+
+    @property
+    def link(self) -> UdpLink:
+        """The UDP link to the vehicle."""
+        return self.vehicle.link
+
+    @property
+    def state(self) -> VehicleState:
+        """What the vehicle's telemetry says."""
+        return self.vehicle.state
+
+    @property
+    def observer(self) -> VelocityObserver:
+        """The velocity observer of the motion-capture fixes."""
+        return self.session.observer
+
+    # ---- the session ------------------------------------------------------
+
+    def run(self) -> FlightSummary:
+        """Fly; return the summary. Never raises for a fault."""
+        outcome = Outcome.COMPLETED
+        try:
+            self._connect()
+            self._preflight()
+            self._enter_offboard_and_arm()
+            self._fly()
+            self._disarm()
+        except FlightEnded as end:
+            outcome = end.outcome
+            self.log.reason = end.reason
+            self._abandon()
+        finally:
+            self.vehicle.close()
+            if self.target_link is not None:
+                self.target_link.close()
+        if outcome is Outcome.COMPLETED and self._takeover:
+            outcome = Outcome.TAKEN_OVER
+        replan = self.replanning.summary() if self.replanning is not None else None
+        summary = self.log.summary(outcome, self._takeover, replan,
+                                   self.vehicle.rejected())  # fmt: skip
+        if self.recorder is not None:
+            self.recorder.log_outcome(summary.to_json())
+            self.recorder.close()
+        self.progress(f"outcome: {outcome.value} {self.log.reason}")
+        return summary
+
+    def _connect(self) -> None:
+        end = time.monotonic() + self.config.connect_timeout_s
+        next_beat = 0.0
+        while not (self.state.system_id is not None and self.state.clock.synced):
+            if time.monotonic() >= next_beat:  # a udpout link must speak first
+                next_beat = time.monotonic() + 1.0
+                self.vehicle.send_heartbeat()
+            if time.monotonic() > end:
+                limit = self.config.connect_timeout_s
+                raise FlightEnded(
+                    Outcome.NO_VEHICLE, f"no heartbeat within {limit:g} s"
+                )
+            if self.stop.is_set():
+                raise FlightEnded(Outcome.INTERRUPTED, "interrupted while connecting")
+            self.session.receive(0.05)
+        self.vehicle.pin_vehicle()
+        self.progress(f"connected to system {self.state.system_id}")
+
+    def _preflight(self) -> None:
+        mission_plan = self._plan_mission()
+        self.session.tick_until(
+            self.session.estimate_ready,
+            self.config.preflight_timeout_s,
+            Outcome.PREFLIGHT_FAILED,
+            "no converged motion-capture estimate",
+        )
+        if airborne(self.state):  # a restarted runner: land what is flying
+            self._takeover = True
+            return
+        est = self.session.estimate(self.session.now())
+        ground = self._ground_position(est.position_world)
+        try:
+            self.flight = build_flight(self._limited(), mission_plan, ground,
+                                       self.config.hold_s)  # fmt: skip
+        except InfeasibleMission as exc:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+        if self.member is not None:  # hover at the start until the swarm starts
+            self.flight = hold_at_start(self.flight, self.mission.start_position)
+        self.log.fuel_planned = mission_plan.fuel
+        self.log.segments = [s.name for s in self.flight.segments]
+        self._start_replanning(mission_plan)
+        if self.recorder is not None:
+            self.recorder.log_mission(self.mission, self._mission_text(), {
+                "profile": self.config.profile,
+                "planner": mission_plan.summary(),
+                "flight_segments": self.log.segments,
+            })  # fmt: skip
+        gc.collect()  # now, on the ground: a full collection later could stall the
+        gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
+        self.progress(f"planned {', '.join(self.log.segments)}: "
+                      f"{self.flight.duration:.2f} s")  # fmt: skip
+
+    def _plan_mission(self) -> Plan:
+        if self.member is not None:
+            return self.member.mission_plan
+        c = self.config
+        flown = with_margins(
+            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max
+        )
+        self._flown = flown
+        try:
+            return plan(flown)
+        except InfeasibleMission as exc:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+
+    def _limited(self) -> Mission:
+        """The mission with the flight's jerk limit: for take-off and landing."""
+        return with_jerk_limit(self.mission, self.config.jerk_max)
+
+    def _start_replanning(self, mission_plan: Plan) -> None:
+        """Set up in-flight replanning (`offboard.replanning.in_flight`)."""
+        c = self.config
+        if c.replan is None or self._flown is None or self.flight is None:
+            return
+        self.replanning = FlightReplanning(
+            self._limited(), self._flown, mission_plan, self.flight, c.replan,
+            self.state.clock.now, self.target, np.asarray(c.target_offset),
+            c.hold_s,
+        )  # fmt: skip
+        self.session.after_tick = self._replan
+
+    def _replan(self, t: float, period: float) -> None:
+        """After a tick's setpoint went out: replan if due, take the new flight."""
+        assert self.replanning is not None and self.flight is not None
+        if not self.session.in_flight or self._landing:
+            return
+        ft = t - self._flight_t0
+        new = self.replanning.step(ft, t, self.session.estimate, self.flight, period)
+        if new is None:
+            return
+        self.flight = new
+        last = self.replanning.results[-1] if self.replanning.results else None
+        if self.recorder is not None and last is not None and last.accepted:
+            start_t = self._flight_t0 + self.replanning.mission_start_ft
+            self.recorder.log_replan(t, last.plan, start_t + last.switch_t)
+        if self.replanning.failed:
+            self.progress(f"t={ft:6.2f} s replanning failed: holding")
+
+    def _ground_position(self, position: np.ndarray) -> np.ndarray | None:
+        """Where the take-off starts, or None when already hovering at the start."""
+        start, tol = self.mission.start_position, self.config.start_tolerance_m
+        if self.state.landed is not False:  # on the ground (or unknown: assume so)
+            if np.linalg.norm(position[:2] - start[:2]) <= tol:
+                return position.copy()
+        elif np.linalg.norm(position - start) <= tol / 2:
+            return None
+        raise FlightEnded(
+            Outcome.PREFLIGHT_FAILED,
+            f"vehicle at {np.round(position, 3).tolist()} is neither on the ground "
+            f"below the start {start.tolist()} nor hovering at it "
+            f"(tolerance {tol} m)",
+        )
+
+    def _idle(self, t: float) -> Setpoint:
+        return self.guidance.idle(self.session.yaw())
+
+    def _enter_offboard_and_arm(self) -> None:
+        if self._takeover:
+            self.flight, self.log.armed_t = take_over(
+                self.session, self.guidance, self._landing_worker, self.progress
+            )
+            self._landing = True
+            self.log.segments = [s.name for s in self.flight.segments]
+            return  # never arms
+        s = self.session
+        s.tick_until(lambda t: False, self.config.prestream_s, None, "", self._idle)
+        offboard = lambda: self.state.mode == "OFFBOARD"  # noqa: E731
+        armed = lambda: self.state.armed  # noqa: E731
+        s.command_until(MavCmd.DO_SET_MODE, SET_MODE_OFFBOARD, offboard,
+                        Outcome.OFFBOARD_REJECTED, self._idle)  # fmt: skip
+        s.command_until(MavCmd.COMPONENT_ARM_DISARM, (1.0,), armed,
+                        Outcome.ARM_REJECTED, self._idle)  # fmt: skip
+        self.log.armed_t = s.now()
+        self.progress("armed in OFFBOARD")
+
+    def _fly(self) -> None:
+        assert self.flight is not None
+        self.session.in_flight = True
+        self._flight_t0 = self.session.now()
+        if self.replanning is not None:
+            self.replanning.flight_t0 = self._flight_t0
+        if self.recorder is not None:
+            self.recorder.log_flight_plan(self.flight, self._flight_t0)
+        limit = self.flight.duration + TOUCHDOWN_SLACK_S
+        self.session.tick_until(
+            self._touched_down, limit, Outcome.TRACKING_DIVERGED,
+            "did not touch down", self._flight_setpoint,
+        )  # fmt: skip
+        self.session.in_flight = False
+
+    def _touched_down(self, t: float) -> bool:
+        assert self.flight is not None
+        done = t - self._flight_t0 >= self.flight.segments[-1].start_t
+        return done and bool(self.state.landed)
+
+    def _disarm(self) -> None:
+        self.session.command_until(MavCmd.COMPONENT_ARM_DISARM, (0.0,),
+                                   lambda: not self.state.armed,
+                                   Outcome.DISARM_FAILED, self._idle)  # fmt: skip
+        self.log.disarmed_t = self.session.now()
+        if self.stop.is_set():
+            raise FlightEnded(Outcome.INTERRUPTED, "landed and disarmed after Ctrl-C")
+        if self.replanning is not None and self.replanning.failed:
+            why = "replanning failed: held, landed and disarmed"
+            raise FlightEnded(Outcome.REPLAN_FAILED, why)
+
+    def _abandon(self) -> None:
+        """After a fault: no more setpoints; one NAV_LAND so the vehicle lands."""
+        if self.state.armed and self.state.system_id is not None:
+            self.vehicle.send_command(MavCmd.NAV_LAND)
+
+    # ---- one flight tick ----------------------------------------------------
+
+    def _flight_setpoint(self, t: float) -> Setpoint:
+        assert self.flight is not None
+        if self.stop.is_set() and not self._landing:
+            self._land_now(t)  # flies on until the landing is planned
+        ft = t - self._flight_t0
+        if self.member is not None:
+            self._pass_gate(t, ft)
+        ref = self.flight.reference(ft, self.config.ff_lead_s, self.config.ff_lead_z_s)
+        est = self.session.estimate(t)
+        yaw = self.session.yaw()
+        sp = self.guidance.step(t, ref, est, yaw)
+        if ref.segment == "touchdown" and self.state.landed:
+            sp = self.guidance.idle(yaw)
+        self._account(ft, ref, est, sp)
+        return sp
+
+    def _pass_gate(self, t: float, ft: float) -> None:
+        """Swarm flights: end the wait at the start when the whole swarm is there."""
+        assert self.member is not None and self.flight is not None
+        pos = self.session.estimate(t).position_world
+        released = self.member.gate.step(self.member.name, self.flight, ft, pos,
+                                         self.state.clock.rate)  # fmt: skip
+        if released is not None:
+            self.flight = released
+            start = released.segment("mission").start_t  # type: ignore[union-attr]
+            self.progress(f"swarm start at flight time {start:.2f} s")
+            if self.recorder is not None:
+                self.recorder.log_flight_plan(self.flight, self._flight_t0)
+
+    def _land_now(self, t: float) -> None:
+        """Ctrl-C in flight: plan a landing from the state now, then fly it.
+
+        The landing is planned in a worker thread (`LandingWorker`) while
+        the current plan is flown on; it starts at the flight time it was
+        planned for. A landing that cannot be planned ends the flight, and
+        the vehicle's own failsafe lands it.
+        """
+        worker = self._landing_worker
+        if not worker.started:
+            est, ft = self.session.estimate(t), t - self._flight_t0
+            self.progress("interrupted: landing")
+            worker.start(est.position_world, est.velocity_world, ft)
+            return
+        if not worker.done:
+            return
+        if worker.flight is None:
+            raise FlightEnded(Outcome.PLAN_INFEASIBLE, f"landing: {worker.error}")
+        self.flight = worker.flight
+        self._landing = True
+        if self.recorder is not None:
+            self.recorder.log_flight_plan(self.flight, self._flight_t0)
+
+    def _account(self, ft: float, ref: Reference, est: Estimate, sp: Setpoint) -> None:
+        error = float(np.linalg.norm(ref.position - est.position_world))
+        t = self._flight_t0 + ft
+        self._record(t, ref, est, sp, error)
+        if self.member is not None and self.member.on_tick is not None:
+            self.member.on_tick(self.member.name, t, ref.segment, est.position_world)
+        if ft >= self._next_progress:
+            self._next_progress = ft + PROGRESS_S
+            e = np.round(ref.position - est.position_world, 3).tolist()
+            self.progress(f"t={ft:6.2f} s {ref.segment:9s} error {error:.3f} m {e}")
+        final = float(np.linalg.norm(est.position_world - self.mission.final_position))
+        u_norm = float(np.linalg.norm(sp.u_world))
+        self.log.add_tick(ft, ref.segment, error, u_norm, final)
+        if self.session.in_flight and error > self.config.tracking_limit_m:
+            why = f"position error {error:.3f} m at t = {ft:.2f} s"
+            raise FlightEnded(Outcome.TRACKING_DIVERGED, why)
+
+    def _record(
+        self, t: float, ref: Reference, est: Estimate, sp: Setpoint, error: float
+    ) -> None:
+        if self.recorder is None:
+            return
+        v = self.state
+        self.recorder.log_tick(
+            t, ref_position=ref.position, ref_velocity=ref.velocity,
+            est_position=est.position_world, est_velocity=est.velocity_world,
+            setpoint_u_world=sp.u_world, thrust_normalized=sp.thrust,
+            q_ned_frd_cmd=sp.q_ned_frd, vehicle_position=v.position_world,
+            vehicle_velocity=v.velocity_world, q_ned_frd_vehicle=v.q_ned_frd,
+            error_m=error,
+        )  # fmt: skip
+
+    def _mission_text(self) -> str:
+        try:
+            return resolve_mission(self.config.mission).read_text()
+        except (OSError, ValueError):
+            return ""
+
+    def _receive_target(self) -> None:
+        """FOLLOW_TARGET from the target's own socket, on the vehicle clock."""
+        assert self.target is not None and self.target_link is not None
+        if self.state.clock.synced:
+            for rx in self.target_link.recv(0.0):
+                self.target.accept(rx, self.state.clock.now())

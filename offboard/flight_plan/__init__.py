@@ -1,0 +1,22 @@
+"""The plan of a whole flight: take-off, mission, hold and landing on one time line."""
+
+from offboard.flight_plan.build import (
+    FLARE_HEIGHT,
+    build_flight,
+    landing_from,
+    transfer_plan,
+)
+from offboard.flight_plan.margins import with_jerk_limit, with_margins
+from offboard.flight_plan.segments import FlightPlan, Reference, Segment
+
+__all__ = [
+    "FLARE_HEIGHT",
+    "FlightPlan",
+    "Reference",
+    "Segment",
+    "build_flight",
+    "landing_from",
+    "transfer_plan",
+    "with_jerk_limit",
+    "with_margins",
+]

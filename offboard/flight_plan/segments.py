@@ -1,0 +1,105 @@
+"""A whole flight as planned segments on one time line, and its reference.
+
+A `FlightPlan` is take-off (ground -> the mission's start state), the
+mission itself, a hold at its final state and a landing (final state ->
+the ground below it), back to back (`offboard.flight_plan.build`).
+`FlightPlan.reference(t)` gives the reference position, velocity and
+feed-forward u (world frame, z up, SI) at flight time t (s since the
+take-off began); after the last segment it holds the landing point with
+u = -g.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard.planning import Plan
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One part of the flight: a plan (or a hold) from ``start_t`` for ``duration``."""
+
+    name: str
+    start_t: float
+    duration: float
+    plan: Plan | None
+    hold_position: np.ndarray | None = None
+    hold_velocity: np.ndarray | None = None
+
+    @property
+    def end_t(self) -> float:
+        """When the segment ends, s of flight time."""
+        return self.start_t + self.duration
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Where the vehicle should be at one instant (world, SI)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    u: np.ndarray
+    segment: str
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """The segments in order, back to back."""
+
+    segments: tuple[Segment, ...]
+    gravity: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """Flight time from take-off start to touchdown, s."""
+        return self.segments[-1].end_t
+
+    def segment(self, name: str) -> Segment | None:
+        """The segment called ``name``, if the flight has one."""
+        return next((s for s in self.segments if s.name == name), None)
+
+    def segment_at(self, t: float) -> Segment:
+        """The segment flying at flight time ``t`` (the last one after the end)."""
+        for s in self.segments:
+            if t < s.end_t:
+                return s
+        return self.segments[-1]
+
+    def shifted(self, dt_s: float) -> FlightPlan:
+        """This flight with every segment ``dt_s`` later (negative: earlier), s."""
+        segments = tuple(
+            dataclasses.replace(s, start_t=s.start_t + dt_s) for s in self.segments
+        )
+        return FlightPlan(segments, self.gravity)
+
+    def reference(
+        self, t: float, ff_lead_s: float = 0.0, ff_lead_z_s: float = 0.0
+    ) -> Reference:
+        """Reference state at flight time ``t``, feed-forward ``ff_lead_s`` later.
+
+        The lead lets the horizontal feed-forward anticipate the onboard
+        attitude loop's lag (the vehicle tilts ~0.1-0.2 s after it is asked
+        to). The vertical part acts through the collective thrust, which the
+        motors follow faster, so it has its own lead ``ff_lead_z_s``. The
+        position and velocity references are not shifted.
+        """
+        ref = self._reference(t)
+        u = ref.u.copy()
+        for axes, lead in ((slice(0, 2), ff_lead_s), (slice(2, 3), ff_lead_z_s)):
+            if lead > 0:  # across segment ends too: the states join there
+                u[axes] = self._reference(t + lead).u[axes]
+        return Reference(ref.position, ref.velocity, u, ref.segment)
+
+    def _reference(self, t: float) -> Reference:
+        s = self.segment_at(t)
+        if s.plan is None:  # a hold, or a constant-velocity descent
+            vel = np.zeros(3) if s.hold_velocity is None else s.hold_velocity
+            tau = min(max(t - s.start_t, 0.0), s.duration)
+            return Reference(s.hold_position + vel * tau, vel, -self.gravity, s.name)
+        tau = t - s.start_t
+        pos, vel, u = s.plan.sample(tau)
+        return Reference(pos, vel, u, s.name)

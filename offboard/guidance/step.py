@@ -1,0 +1,118 @@
+"""One guidance step: reference + estimate -> an attitude and thrust setpoint.
+
+Thesis chapter 3 in order: the tracking controller turns the errors
+against the plan into the commanded specific force ``U`` (world, z up),
+limited to the vehicle's envelope (`offboard.guidance.tracking`); ``U`` becomes an
+attitude at the current yaw (eqs. 3.17, 3.20; `offboard.guidance.attitude`); the
+total force ``m |U|`` becomes the Crazyflie thrust command through the
+fitted map (eq. 3.11; `offboard.guidance.thrust_map`) and then MAVLink's normalized
+thrust (``protocol.thrust``). Pure: no I/O, time is passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard.flight_plan import Reference
+from offboard.guidance.attitude import AttitudeCommander, YawMode
+from offboard.guidance.estimation import Estimate
+from offboard.guidance.thrust_map import ThrustMap
+from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
+from offboard.mission.model import VehicleLimits
+from protocol.frames import GRAVITY_M_S2, yaw_ned_from_yaw_world
+from protocol.quaternion import q_from_euler_zyx
+
+SCALE_LIMIT = 0.3
+"""The thrust-efficiency correction stays within +-30 %."""
+LEVEL_MASK = 7
+"""SET_ATTITUDE_TARGET type_mask: attitude + thrust, body rates ignored."""
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """What goes into one SET_ATTITUDE_TARGET, and why.
+
+    Attributes:
+        q_ned_frd: attitude [w, x, y, z], FRD body -> NED.
+        thrust: normalized collective thrust, 0 .. 1.
+        type_mask: SET_ATTITUDE_TARGET type mask.
+        body_yaw_rate_frd: rad/s (0 unless the yaw is left to the vehicle).
+        u_world: commanded specific force, world, m/s^2.
+        e_pos: position error reference - estimate, world, m.
+        saturated: the envelope limited the command.
+    """
+
+    q_ned_frd: np.ndarray
+    thrust: float
+    type_mask: int
+    body_yaw_rate_frd: float
+    u_world: np.ndarray
+    e_pos: np.ndarray
+    saturated: bool
+
+
+class Guidance:
+    """Tracking + attitude + thrust map for one vehicle."""
+
+    def __init__(
+        self,
+        limits: VehicleLimits,
+        thrust_map: ThrustMap,
+        gains: TrackingGains | None = None,
+        yaw_mode: YawMode = YawMode.HOLD,
+        yaw_hold: float | None = None,
+        adaptive_thrust: bool = True,
+    ):
+        self.limits = limits
+        self.thrust_map = thrust_map
+        self.tracker = TrackingController(
+            gains or TrackingGains(), Envelope.from_limits(limits)
+        )
+        self.adaptive_thrust = adaptive_thrust
+        self._yaw_mode = yaw_mode
+        self._yaw_hold = yaw_hold
+        self._attitude: AttitudeCommander | None = None
+
+    def step(self, t: float, ref: Reference, est: Estimate, yaw: float) -> Setpoint:
+        """The setpoint at vehicle time ``t`` for the vehicle's yaw ``yaw`` (rad).
+
+        With ``adaptive_thrust`` the z integral is read as a thrust efficiency:
+        a vehicle that needs ``g + i_z`` to hover makes ``g / (g + i_z)`` of
+        the force asked for, in every direction. So the integral is taken out
+        of ``U`` and the total force scaled by ``(g + i_z) / g`` instead: the
+        same thrust at hover, and horizontal accelerations no longer short by
+        the same factor (a thrust-map error otherwise shows as a lateral lag).
+        """
+        cmd = self.tracker.update(
+            t, ref.position, ref.velocity, ref.u, est.position_world, est.velocity_world
+        )
+        u, scale = cmd.u_world, 1.0
+        if self.adaptive_thrust:
+            i_z = float(cmd.integral[2])
+            scale = min(
+                max((GRAVITY_M_S2 + i_z) / GRAVITY_M_S2, 1.0 - SCALE_LIMIT),
+                1.0 + SCALE_LIMIT,
+            )
+            u = u - np.array([0.0, 0.0, i_z])
+            if u[2] <= 0.0:  # keep a direction that points up
+                u, scale = cmd.u_world, 1.0
+        if self._attitude is None:  # HOLD keeps the yaw found at the first step
+            hold = yaw if self._yaw_hold is None else self._yaw_hold
+            self._attitude = AttitudeCommander(self._yaw_mode, self.limits.mass, hold)
+        att = self._attitude.command(u, yaw, ref.velocity)
+        return Setpoint(
+            q_ned_frd=att.q_ned_frd,
+            thrust=self.thrust_map.normalized_from_force(att.thrust_n * scale),
+            type_mask=att.type_mask,
+            body_yaw_rate_frd=att.body_yaw_rate_frd or 0.0,
+            u_world=cmd.u_world,
+            e_pos=cmd.e_pos,
+            saturated=cmd.saturated,
+        )
+
+    def idle(self, yaw: float) -> Setpoint:
+        """Level at ``yaw`` with zero thrust: what to stream on the ground."""
+        q = q_from_euler_zyx(0.0, 0.0, yaw_ned_from_yaw_world(yaw))
+        return Setpoint(q, 0.0, LEVEL_MASK, 0.0, np.zeros(3), np.zeros(3), False)

@@ -1,0 +1,172 @@
+"""Joint planning of a swarm: one plan per vehicle, all at least d_min apart.
+
+Two methods (``docs/swarms.md``), both sequential convex programming
+(`offboard.planning.nonconvex.scp`):
+
+- "stacked": one SOCP over all M vehicles per SCP iteration, every pair
+  kept apart by a half-space per interval. Minimises the fuel sum of the
+  swarm jointly; the program grows with M (M times the variables and up
+  to M(M-1)/2 pair rows per interval), so it is the slower one.
+- "prioritized": vehicle by vehicle in file order, each an SCP of its own
+  that keeps off the vehicles already planned (their trajectories are
+  fixed). M small programs instead of one large one: faster for large M,
+  but the first vehicles ignore the later ones, so the fuel sum is
+  higher (and a late vehicle can find no way through).
+
+The default is "stacked": for the swarm sizes flown in one room (a
+handful of Crazyflies) it plans in well under a second and gives the
+swarm's minimum-fuel plan, with no vehicle favoured by its position in the
+file. Use "prioritized" for large M (see ``tools/bench_swarm.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from offboard.mission.swarm import Swarm
+from offboard.planning.errors import InfeasibleMission
+from offboard.planning.nonconvex.keepout import Trajectory, min_separation
+from offboard.planning.nonconvex.scp import ScpSettings, run_scp, to_plan, trajectory_of
+from offboard.planning.plan import Plan
+
+METHODS = ("stacked", "prioritized")
+
+
+@dataclass(frozen=True)
+class SwarmPlan:
+    """The plans of a swarm on one time grid.
+
+    Attributes:
+        swarm: name of the swarm planned.
+        vehicle_names: one per plan.
+        plans: one ordinary `Plan` per vehicle (same t grid).
+        iterations: SCP iterations in total (summed over the vehicles for
+            "prioritized").
+        converged: every SCP converged.
+        min_separation_m: worst pairwise distance in continuous time, m.
+        worst_clearance_m: worst obstacle clearance in continuous time
+            (sampled, `keepout.clearance`), m; inf without obstacles.
+        required_separation_m: the swarm's minimum separation, m.
+        method: "stacked" or "prioritized".
+        solve_time_s: wall time of `plan_swarm`, s.
+    """
+
+    swarm: str
+    vehicle_names: tuple[str, ...]
+    plans: tuple[Plan, ...]
+    iterations: int
+    converged: bool
+    min_separation_m: float
+    worst_clearance_m: float
+    required_separation_m: float
+    method: str
+    solve_time_s: float
+
+    @property
+    def fuel(self) -> float:
+        """Fuel sum of the swarm, m/s."""
+        return float(sum(p.fuel for p in self.plans))
+
+    def summary(self) -> dict[str, object]:
+        """The scalar facts of the swarm plan, JSON-ready."""
+        return {
+            "swarm": self.swarm,
+            "method": self.method,
+            "vehicles": [
+                {"name": n} | p.summary()
+                for n, p in zip(self.vehicle_names, self.plans, strict=True)
+            ],
+            "fuel": self.fuel,
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "min_separation_m": self.min_separation_m,
+            "required_separation_m": self.required_separation_m,
+            "worst_clearance_m": (
+                self.worst_clearance_m
+                if math.isfinite(self.worst_clearance_m)
+                else None
+            ),
+            "solve_time_ms": 1e3 * self.solve_time_s,
+        }
+
+
+def _plan_one(m, done: list[Trajectory], d: float, scp: ScpSettings):
+    """SCP of one vehicle against the planned ones, its guess nudged right, then left.
+
+    A later vehicle's SCP can stall at a local minimum of the violation
+    (the planned ones block the side its guess went to); the other side is
+    the second start. The error of the last start is raised if both stall.
+    """
+    error = None
+    for side in (1.0, -1.0):
+        try:
+            return run_scp([m], fixed=done, separation=d, s=scp, side=side)
+        except InfeasibleMission as exc:
+            error = exc
+    raise error
+
+
+def plan_swarm(
+    swarm: Swarm,
+    settings=None,
+    method: str = "stacked",
+    scp: ScpSettings | None = None,
+) -> SwarmPlan:
+    """Plan every vehicle of ``swarm`` (see the module docstring).
+
+    Args:
+        swarm: the vehicles, shared room, obstacles and separation.
+        settings: `PlannerSettings`; only the clarabel backend is supported.
+        method: "stacked" or "prioritized".
+        scp: SCP iteration settings (None: the defaults).
+
+    Raises:
+        InfeasibleMission: a vehicle's mission is infeasible on its own, or
+            the SCP finds no separated plan (the message says which).
+        ValueError: an unknown method or a backend other than clarabel.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: expected one of {', '.join(METHODS)}")
+    if settings is not None and settings.backend != "clarabel":
+        raise ValueError(
+            f"backend = {settings.backend!r}: swarms are planned with clarabel only"
+        )
+    scp = scp or ScpSettings()
+    t0 = time.perf_counter()
+    missions = list(swarm.missions)
+    d = swarm.min_separation_m
+    if method == "stacked":
+        r = run_scp(missions, separation=d, s=scp)
+        plans = tuple(
+            to_plan(m, t, sg, r, t0)
+            for m, t, sg in zip(missions, r.trajectories, r.sigmas, strict=True)
+        )
+        iterations, converged = r.iterations, r.converged
+    else:
+        done: list[Trajectory] = []
+        plan_list, iterations, converged = [], 0, True
+        for m in missions:
+            r = _plan_one(m, done, d, scp)
+            plan_list.append(to_plan(m, r.trajectories[0], r.sigmas[0], r, t0))
+            done.append(r.trajectories[0])
+            iterations += r.iterations
+            converged = converged and r.converged
+        plans = tuple(plan_list)
+    trajs = [trajectory_of(p) for p in plans]
+    separation = (
+        min_separation(trajs, missions[0].dt)[0] if len(trajs) > 1 else math.inf
+    )
+    return SwarmPlan(
+        swarm=swarm.name,
+        vehicle_names=swarm.vehicle_names,
+        plans=plans,
+        iterations=iterations,
+        converged=converged,
+        min_separation_m=separation,
+        worst_clearance_m=min(p.stats.worst_clearance_m for p in plans),
+        required_separation_m=d,
+        method=method,
+        solve_time_s=time.perf_counter() - t0,
+    )
