@@ -4,6 +4,7 @@ import ast
 from pathlib import Path
 
 import pytest
+from importlinter.cli import lint_imports
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,3 +43,16 @@ def test_the_checker_sees_imports():
     """The walker finds this project's own imports (so the rule is not vacuous)."""
     planning = imported_packages("offboard/planning")
     assert any("offboard.mission.model" in names for names in planning.values())
+
+
+def test_import_contracts_hold(capsys, monkeypatch):
+    """import-linter's contracts in pyproject.toml (layers, independence) are kept.
+
+    Indirect imports count too, so a helper that smuggles MAVLink into the
+    planner through a third module breaks this as well.
+    """
+    monkeypatch.chdir(ROOT)
+    code = lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True)
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "4 kept, 0 broken" in out, out

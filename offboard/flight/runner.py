@@ -40,6 +40,7 @@ import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.landing import LandingWorker
+from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
@@ -56,6 +57,7 @@ from offboard.flight_plan import (
     FlightPlan,
     Reference,
     build_flight,
+    hold_at_start,
     with_jerk_limit,
     with_margins,
 )
@@ -68,8 +70,6 @@ from offboard.planning import InfeasibleMission, Plan, plan
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import TargetSource
-from offboard.swarm.member import SwarmMember
-from offboard.swarm.start_gate import hold_at_start
 from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink

@@ -8,14 +8,18 @@ from offboard.flight_plan.build import (
 )
 from offboard.flight_plan.margins import with_jerk_limit, with_margins
 from offboard.flight_plan.segments import FlightPlan, Reference, Segment
+from offboard.flight_plan.start_wait import WAIT_MAX_S, hold_at_start, release_wait
 
 __all__ = [
     "FLARE_HEIGHT",
+    "WAIT_MAX_S",
     "FlightPlan",
     "Reference",
     "Segment",
     "build_flight",
+    "hold_at_start",
     "landing_from",
+    "release_wait",
     "transfer_plan",
     "with_jerk_limit",
     "with_margins",

@@ -7,7 +7,7 @@ M setpoint loops do not share one interpreter lock: four loops in threads
 of one process reach about 80 of 100 setpoints/s on 2 cores), on its own
 link (one ``--connect`` URL per vehicle) with its own setpoint stream,
 given its member's mission and the jointly planned mission plan instead
-of planning alone (`offboard.swarm.member.SwarmMember`). This process
+of planning alone (`offboard.flight.member.SwarmMember`). This process
 supervises them.
 
 Common start: each vehicle connects, arms and takes off by itself, then
@@ -42,6 +42,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import Outcome
 from offboard.flight.runner import Runner
 from offboard.flight_plan import with_margins
@@ -51,7 +52,6 @@ from offboard.mission.swarm_file import load_swarm
 from offboard.planning import Plan, PlannerSettings
 from offboard.planning.nonconvex.swarm import plan_swarm
 from offboard.recording import FlightRecorder, record_swarm
-from offboard.swarm.member import SwarmMember
 from offboard.swarm.separation import SwarmPaths, Tracks, separation, swarm_paths
 from offboard.swarm.start_gate import StartGate
 from offboard.swarm.summary import MissingFlight, SwarmSummary, VehicleResult

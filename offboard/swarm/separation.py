@@ -52,7 +52,7 @@ class Tracks:
         position_world,
         wall: float | None = None,
     ) -> None:
-        """One tick of ``name`` (the `offboard.swarm.member.TickCallback`).
+        """One tick of ``name`` (the `offboard.flight.member.TickCallback`).
 
         ``wall`` is the wall time of the sample (default: now, ``time.monotonic``).
         """

@@ -12,15 +12,12 @@ runner converts it to its own vehicle's clock with that clock's measured
 rate, so vehicles with different clocks (separate emulators, real vehicles)
 start together as well as vehicles of one emulator.
 
-`hold_at_start` and `release_wait` edit a `FlightPlan`: the former inserts
-the wait (a hold at the mission's start, ``WAIT_MAX_S`` long) before the
-mission, the latter ends it at a given flight time and moves the later
-segments up.
+The wait itself is a segment of the flight plan
+(`offboard.flight_plan.start_wait`): `StartGate.step` ends it.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import multiprocessing as mp
 import time
@@ -28,10 +25,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from offboard.flight_plan import FlightPlan, Segment
+from offboard.flight_plan import FlightPlan, release_wait
 
-WAIT_MAX_S = 120.0
-"""Longest wait at the start, vehicle s (the swarm runner gives up sooner)."""
 ARRIVED_M = 0.1
 """A vehicle has arrived when its estimate is this close to its start, m."""
 
@@ -114,35 +109,3 @@ class StartGate:
         at = ft + max(0.0, start - time.monotonic()) * clock_rate
         self._released.add(name)
         return release_wait(flight, at)
-
-
-def hold_at_start(flight: FlightPlan, mission_start_world: np.ndarray) -> FlightPlan:
-    """``flight`` with a ``wait`` (`WAIT_MAX_S`) at the start, before the mission."""
-    out: list[Segment] = []
-    shift = 0.0
-    for s in flight.segments:
-        if s.name == "mission":
-            start = np.asarray(mission_start_world, float).copy()
-            out.append(
-                Segment("wait", s.start_t, WAIT_MAX_S, None, hold_position=start)
-            )
-            shift = WAIT_MAX_S
-        out.append(dataclasses.replace(s, start_t=s.start_t + shift))
-    return FlightPlan(tuple(out), flight.gravity)
-
-
-def release_wait(flight: FlightPlan, end_ft: float) -> FlightPlan:
-    """``flight`` with its ``wait`` ending at flight time ``end_ft`` (s)."""
-    wait = flight.segment("wait")
-    assert wait is not None
-    end_ft = min(max(end_ft, wait.start_t), wait.end_t)
-    shift = end_ft - wait.end_t
-    out = []
-    for s in flight.segments:
-        if s.name == "wait":
-            out.append(dataclasses.replace(s, duration=end_ft - s.start_t))
-        elif s.start_t >= wait.end_t:
-            out.append(dataclasses.replace(s, start_t=s.start_t + shift))
-        else:
-            out.append(s)
-    return FlightPlan(tuple(out), flight.gravity)
