@@ -26,14 +26,15 @@ from sitl.fault_cli import (
 )
 from sitl.fleet import Fleet
 from sitl.fleet_cli import add_fleet_arguments, fleet_config_from_args
-from sitl.mocap import MocapConfig
+from sitl.physics.mocap import MocapConfig
+from sitl.physics.wind import add_wind_arguments, wind_from_args
 from sitl.profile import ProfileError, profile_names
+from sitl.px4.server import ServerConfig
 from sitl.runner import Sitl, SitlConfig
-from sitl.server import ServerConfig
-from sitl.wind import add_wind_arguments, wind_from_args
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
+    """The ``sitl`` command's argument parser (every flag of the module docstring)."""
     p = argparse.ArgumentParser(prog="sitl", description=__doc__.split("\n")[0])
     p.add_argument("--profile", default="cf21", choices=profile_names())
     p.add_argument(
@@ -115,7 +116,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sitl`` console script; returns the exit code."""
-    args = _parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         if args.vehicles > 1:
             sitl = Fleet(fleet_config_from_args(args))

@@ -5,16 +5,17 @@
 
 All times are vehicle seconds (``--speed K`` scales them like everything
 else). The link options act on both directions of the emulator's own UDP
-link (`sitl.impairment`); ``--mocap-outage`` drops the motion-capture
-samples taken inside the window (`sitl.mocap`). A bad value is an argparse
-error naming the flag, the value and what was expected (exit status 2).
+link (`sitl.link.impairment`); ``--mocap-outage`` drops the
+motion-capture samples taken inside the window (`sitl.physics.mocap`). A
+bad value is an argparse error naming the flag, the value and what was
+expected (exit status 2).
 """
 
 from __future__ import annotations
 
 import argparse
 
-from sitl.impairment import ImpairmentConfig
+from sitl.link.impairment import ImpairmentConfig
 
 
 def add_fault_arguments(p: argparse.ArgumentParser) -> None:

@@ -4,7 +4,7 @@
 with its own profile and start position, its own `VehicleServer` (PX4
 behaviour) and its own `Mocap`. One loop advances all of them together
 on one `VehicleClock`, so their timestamps agree, and checks physical
-contact after every physics pass (`sitl.contact`).
+contact after every physics pass (`sitl.physics.contact`).
 
 Links, two layouts:
 
@@ -38,11 +38,11 @@ from protocol.link import UdpLink
 from protocol.messages import StatusText
 from protocol.signing import SigningConfig, load_signing_key
 from sitl.clock import VehicleClock
-from sitl.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
-from sitl.mocap import Mocap, MocapConfig
+from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
+from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.profile import load_profile
+from sitl.px4.server import SEVERITY_CRITICAL, Outgoing, ServerConfig, VehicleServer
 from sitl.runner import MAX_TICKS_PER_PASS
-from sitl.server import SEVERITY_CRITICAL, Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
 
 

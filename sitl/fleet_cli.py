@@ -14,9 +14,9 @@ from __future__ import annotations
 import argparse
 
 from protocol.link import parse_udp_url
-from sitl.contact import DEFAULT_RADIUS_M
 from sitl.fleet import FleetConfig, FleetVehicle
-from sitl.mocap import MocapConfig
+from sitl.physics.contact import DEFAULT_RADIUS_M
+from sitl.physics.mocap import MocapConfig
 
 
 def add_fleet_arguments(p: argparse.ArgumentParser) -> None:

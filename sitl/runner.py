@@ -10,7 +10,7 @@ arrives. Vehicle time runs ``speed`` times faster than wall time.
 `Sitl.run` returns when asked to stop (SIGINT/SIGTERM in the CLI, a
 ``stop`` event in tests, or ``duration_s`` of vehicle time), and always
 closes the socket and the tlog. Refused input is reported as
-`sitl.rejections` says (stderr and STATUSTEXT, a summary line at exit).
+`sitl.px4.rejections` says (stderr and STATUSTEXT, a summary line at exit).
 """
 
 from __future__ import annotations
@@ -25,14 +25,14 @@ from protocol.link import UdpLink
 from protocol.signing import SigningConfig, load_signing_key
 from protocol.tlog import TlogWriter
 from sitl.clock import VehicleClock
-from sitl.impaired_link import ImpairedLink
-from sitl.impairment import ImpairmentConfig
-from sitl.mocap import Mocap, MocapConfig
+from sitl.link.impaired_link import ImpairedLink
+from sitl.link.impairment import ImpairmentConfig
+from sitl.physics.mocap import Mocap, MocapConfig
+from sitl.physics.wind import WindModel
 from sitl.profile import load_profile
-from sitl.rejections import RejectionLog, summary
-from sitl.server import Outgoing, ServerConfig, VehicleServer
+from sitl.px4.rejections import RejectionLog, summary
+from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
-from sitl.wind import WindModel
 
 MAX_TICKS_PER_PASS = 20
 """Vehicle ms advanced between two looks at the socket."""
@@ -56,7 +56,7 @@ class SitlConfig:
     link_impairment: ImpairmentConfig = field(default_factory=ImpairmentConfig)
     """Loss, latency, ... of the emulator's own link, both ways (vehicle s)."""
     wind: WindModel = field(default_factory=WindModel)
-    """Steady wind and gusts (`sitl.wind`)."""
+    """Steady wind and gusts (`sitl.physics.wind`)."""
 
 
 def _log(t: float, text: str) -> None:
@@ -99,7 +99,8 @@ class Sitl:
         for o in out:
             self.link.send(o.message, via=self._mocap_codec if o.from_mocap else None)
 
-    def _receive(self, timeout_s: float) -> None:
+    def receive(self, timeout_s: float) -> None:
+        """Handle what arrives within ``timeout_s`` wall s; report new refusals."""
         now = self.vehicle.t
         for rx in self.link.recv(timeout_s):
             self._send(self.server.handle(rx, now))
@@ -108,7 +109,7 @@ class Sitl:
             _log(now, text)
             self._send(self.server.status_text(now, text.split(":")[0], text))
 
-    def _advance(self, until: float) -> None:
+    def advance(self, until: float) -> None:
         """Step the vehicle to ``until`` (s), stopping at every event."""
         v, server, mocap = self.vehicle, self.server, self.mocap
         wind = self.config.wind
@@ -139,10 +140,10 @@ class Sitl:
                 due = min(self.clock.due(), self.config.duration_s)
                 if due - self.vehicle.t < self.vehicle.DT:
                     wait = self.clock.wall_until(self.vehicle.t + self.vehicle.DT)
-                    self._receive(min(wait, 0.05))
+                    self.receive(min(wait, 0.05))
                     continue
-                self._receive(0.0)
-                self._advance(min(due, self.vehicle.t + MAX_TICKS_PER_PASS * 1e-3))
+                self.receive(0.0)
+                self.advance(min(due, self.vehicle.t + MAX_TICKS_PER_PASS * 1e-3))
         finally:
             self.close()
 

@@ -5,11 +5,12 @@ The MAVLink server codes against `Vehicle`. Each 1 ms physics tick:
 1. if a stabilizer tick is due (every 1000/``main_hz`` physics ticks): the
    firmware runs, in its order (crazyflie.md §2): sensors (true body rate
    through the gyro low-pass; attitude from an ideal estimator), commander
-   and supervisor (`sitl.commander`), controller
-   (`sitl.attitude_controller`), power distribution (`sitl.mixer`); the
-   motor commands are then held until the next stabilizer tick;
-2. the rigid body advances 1 ms (`sitl.dynamics`) with the commanded
-   thrusts (`sitl.thrust_map`) through the motor lag.
+   and supervisor (`sitl.firmware.commander`), controller
+   (`sitl.firmware.attitude_controller`), power distribution
+   (`sitl.firmware.mixer`); the motor commands are then held until the
+   next stabilizer tick;
+2. the rigid body advances 1 ms (`sitl.physics.dynamics`) with the
+   commanded thrusts (`sitl.firmware.thrust_map`) through the motor lag.
 
 Frames: world x, y horizontal, z up; body FLU; ``q_world_body`` =
 [w, x, y, z]. SI units, except the firmware's own: setpoint fields (deg,
@@ -27,13 +28,13 @@ import math
 import random
 from collections.abc import Sequence
 
-from sitl.attitude_controller import AttitudeController
-from sitl.commander import Commander, CommanderState, LegacySetpoint
-from sitl.dynamics import RigidBody
-from sitl.mixer import mix_plus_2014, mix_x_legacy, motor_layout
-from sitl.pid import LowPass2
+from sitl.firmware.attitude_controller import AttitudeController
+from sitl.firmware.commander import Commander, CommanderState, LegacySetpoint
+from sitl.firmware.mixer import mix_plus_2014, mix_x_legacy, motor_layout
+from sitl.firmware.pid import LowPass2
+from sitl.firmware.thrust_map import thrust_function
+from sitl.physics.dynamics import RigidBody
 from sitl.profile import Profile
-from sitl.thrust_map import thrust_function
 
 _DEG = 180.0 / math.pi
 

@@ -12,9 +12,10 @@ from protocol.codec import Codec, Received
 from protocol.link import UdpLink
 from protocol.messages import CommandAck, CommandLong, Heartbeat, StatusText
 from protocol.modes import BaseMode
-from sitl.contact import ContactMonitor, close_pairs
+from sitl.cli import main
 from sitl.fleet import Fleet, FleetConfig, FleetVehicle
-from sitl.mocap import MocapConfig
+from sitl.physics.contact import ContactMonitor, close_pairs
+from sitl.physics.mocap import MocapConfig
 
 pytestmark = pytest.mark.timeout(60)
 ARM = 400
@@ -156,7 +157,5 @@ def test_cli_fleet_on_one_link_routes_by_id_and_reports_ground_contact():
 )  # fmt: skip
 def test_fleet_cli_refuses_bad_input(argv, message, capsys):
     """Exit 2 with the option named; nothing silently ignored."""
-    from sitl.cli import main
-
     assert main(["--vehicles", "2", "--duration", "0", *argv]) == 2
     assert message in capsys.readouterr().err

@@ -8,9 +8,9 @@ import pytest
 from scipy import signal
 from vehicle_helpers import fly, hovering
 
-from sitl.attitude_controller import AttitudeController
-from sitl.commander import CommanderState, LegacySetpoint
-from sitl.pid import LowPass2, Pid
+from sitl.firmware.attitude_controller import AttitudeController
+from sitl.firmware.commander import CommanderState, LegacySetpoint
+from sitl.firmware.pid import LowPass2, Pid
 from sitl.profile import PidGains, load_profile
 from sitl.vehicle import Vehicle
 

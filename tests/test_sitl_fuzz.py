@@ -31,6 +31,7 @@ from protocol.messages import (
     StatusText,
 )
 from protocol.modes import BaseMode, mode_name
+from sitl.px4.rejections import RejectionLog
 
 EXAMPLES = 1500
 FLOOD = 20_000
@@ -227,8 +228,6 @@ def test_hostile_datagrams_neither_crash_nor_stall_nor_change_the_vehicle():
 
 def test_rejection_log_tells_each_reason_once_then_rate_limited_summaries():
     """First occurrence per reason at once; then one summary per period; quiet ones."""
-    from sitl.rejections import RejectionLog
-
     log = RejectionLog(period_s=5.0)
     codec, server = {"bad_crc": 1}, {"other_system": 3}
     assert log.update(0.0, codec, server) == [

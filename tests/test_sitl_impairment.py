@@ -9,7 +9,7 @@ from sitl_harness import running_sitl
 
 from protocol.messages import AttitudeQuaternion, Odometry, Ping
 from sitl.cli import main as sitl_main
-from sitl.impairment import REORDER_HOLD_S, Impairment, ImpairmentConfig
+from sitl.link.impairment import REORDER_HOLD_S, Impairment, ImpairmentConfig
 
 pytestmark = pytest.mark.timeout(60)
 N = 20_000

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sitl.mocap import Mocap, MocapConfig
+from sitl.physics.mocap import Mocap, MocapConfig
 
 
 def run(config: MocapConfig, seconds: float = 2.0, seed: int = 1):

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from vehicle_helpers import fly, hovering
 
-from sitl.commander import LegacySetpoint
-from sitl.dynamics import GRAVITY_M_S2, RigidBody
-from sitl.mixer import mix_plus_2014, mix_x_legacy, motor_layout
-from sitl.profile import ProfileError, load_profile, profile_names
-from sitl.thrust_map import (
+from sitl.firmware.commander import LegacySetpoint
+from sitl.firmware.mixer import mix_plus_2014, mix_x_legacy, motor_layout
+from sitl.firmware.thrust_map import (
     command_for_thrust,
     hover_command,
     thrust_function,
     yaw_torque_n_m,
 )
+from sitl.physics.dynamics import GRAVITY_M_S2, RigidBody
+from sitl.profile import ProfileError, load_profile, profile_names
 from sitl.vehicle import Vehicle
 
 PROFILES = ["cf1-2014", "cf21"]

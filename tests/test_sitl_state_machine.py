@@ -1,6 +1,6 @@
 """Arming, modes and the offboard-loss failsafe of the emulator."""
 
-from sitl.state_machine import FailsafeConfig, Mode, Result, StateMachine
+from sitl.px4.state_machine import FailsafeConfig, Mode, Result, StateMachine
 
 
 def armed_in_offboard(now: float = 0.0) -> StateMachine:

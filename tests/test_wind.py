@@ -6,10 +6,10 @@ import socket
 import numpy as np
 import pytest
 
-from sitl.cli import _parser, config_from_args
-from sitl.dynamics import GRAVITY_M_S2
+from sitl.cli import build_parser, config_from_args
+from sitl.physics.dynamics import GRAVITY_M_S2
+from sitl.physics.wind import DEFAULT_WIND_DRAG, Gust, WindModel
 from sitl.runner import Sitl, SitlConfig
-from sitl.wind import DEFAULT_WIND_DRAG, Gust, WindModel
 
 
 def test_gusts_push_only_inside_their_window():
@@ -45,14 +45,14 @@ def test_bad_wind_values_are_refused(bad):
 
 
 def test_cli_flags_build_the_model():
-    args = _parser().parse_args(
+    args = build_parser().parse_args(
         ["--wind", "0.5", "0", "0", "--wind-drag", "0.02",
          "--gust", "1", "2", "0.05", "0", "0", "--gust", "3", "4", "0", "0", "0.01"]
     )  # fmt: skip
     wind = config_from_args(args).wind
     assert wind.wind_world == (0.5, 0.0, 0.0) and wind.drag_n_s_per_m == 0.02
     assert wind.gusts == (Gust(1, 2, (0.05, 0, 0)), Gust(3, 4, (0, 0, 0.01)))
-    calm = config_from_args(_parser().parse_args([])).wind
+    calm = config_from_args(build_parser().parse_args([])).wind
     assert calm.calm and calm.drag_n_s_per_m == DEFAULT_WIND_DRAG
 
 
@@ -72,7 +72,7 @@ def test_a_gust_accelerates_the_emulated_body_by_f_over_m():
     try:
         mass = sitl.vehicle.profile.airframe.mass_kg
         assert mass == pytest.approx(0.019)
-        sitl._advance(0.5)
+        sitl.advance(0.5)
         t = sitl.vehicle.t
         x, y, z = sitl.vehicle.position_world
     finally:
@@ -88,7 +88,7 @@ def test_a_steady_wind_drags_the_body_towards_the_wind_speed():
     sitl = _falling_sitl(WindModel((w, 0.0, 0.0), drag_n_s_per_m=c))
     try:
         m = sitl.vehicle.profile.airframe.mass_kg
-        sitl._advance(1.0)
+        sitl.advance(1.0)
         t, vx = sitl.vehicle.t, sitl.vehicle.velocity_world[0]
     finally:
         sitl.close()

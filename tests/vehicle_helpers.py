@@ -1,8 +1,8 @@
 """Shared helpers for the vehicle-core tests: a hovering vehicle, a setpoint stream."""
 
-from sitl.commander import LegacySetpoint
+from sitl.firmware.commander import LegacySetpoint
+from sitl.firmware.thrust_map import hover_command, thrust_function
 from sitl.profile import Profile, load_profile
-from sitl.thrust_map import hover_command, thrust_function
 from sitl.vehicle import Vehicle
 
 

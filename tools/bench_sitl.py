@@ -23,6 +23,8 @@ import socket
 import statistics
 import time
 
+from sitl.firmware.commander import LegacySetpoint
+from sitl.firmware.thrust_map import hover_command
 from sitl.profile import load_profile, profile_names
 from sitl.runner import Sitl, SitlConfig
 from sitl.vehicle import Vehicle
@@ -54,8 +56,8 @@ def full_sitl(profile: str, seconds: float) -> tuple[float, int]:
     received = 0
     t0 = time.perf_counter()
     while sitl.vehicle.t < seconds:
-        sitl._receive(0.0)
-        sitl._advance(min(seconds, sitl.vehicle.t + 0.02))
+        sitl.receive(0.0)
+        sitl.advance(min(seconds, sitl.vehicle.t + 0.02))
         received += _drain(sink)
     wall = time.perf_counter() - t0
     received += _drain(sink)
@@ -66,9 +68,6 @@ def full_sitl(profile: str, seconds: float) -> tuple[float, int]:
 
 def core_only(profile: str, seconds: float) -> float:
     """Real-time factor of `Vehicle.step` alone at hover thrust."""
-    from sitl.commander import LegacySetpoint
-    from sitl.thrust_map import hover_command
-
     p = load_profile(profile)
     v = Vehicle(p, (0.0, 0.0, 1.0))
     u = int(round(hover_command(p)))

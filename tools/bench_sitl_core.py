@@ -31,9 +31,9 @@ import statistics
 import sys
 import time
 
-from sitl.commander import LegacySetpoint
+from sitl.firmware.commander import LegacySetpoint
+from sitl.firmware.thrust_map import hover_command, thrust_function
 from sitl.profile import load_profile, profile_names
-from sitl.thrust_map import hover_command, thrust_function
 from sitl.vehicle import Vehicle
 
 TARGET_TICK_US = 30.0

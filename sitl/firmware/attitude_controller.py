@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from sitl.pid import Pid
+from sitl.firmware.pid import Pid
 from sitl.profile import ControllerParams, LoopRates
 
 

@@ -14,7 +14,7 @@ Two maps, chosen by the profile's ``[motors].thrust_model``:
 
 The yaw reaction torque of a motor is ``torque_per_thrust_m · F`` along
 body +z for a clockwise propeller (seen from above) and along -z for a
-counter-clockwise one (`sitl.mixer.MotorLayout.spin`).
+counter-clockwise one (`sitl.firmware.mixer.MotorLayout.spin`).
 
 Commands are counts (0 ... 65535), thrusts N, torques N m.
 """

@@ -1,4 +1,4 @@
-"""The emulator's UDP link with `sitl.impairment` applied both ways.
+"""The emulator's UDP link with `sitl.link.impairment` applied both ways.
 
 `ImpairedLink` is a `protocol.link.UdpLink` whose datagrams pass through
 two `Impairment` models on vehicle time: what the vehicle sends is encoded
@@ -22,7 +22,7 @@ from protocol.codec import Codec, Received
 from protocol.link import Address, UdpLink
 from protocol.messages import Message
 from protocol.tlog import TlogWriter
-from sitl.impairment import Impairment, ImpairmentConfig
+from sitl.link.impairment import Impairment, ImpairmentConfig
 
 _Datagram = tuple[bytes, Address]
 """The bytes and the far end (where it goes or where it came from)."""

@@ -17,9 +17,9 @@ One step of ``dt`` (`RigidBody.step`), in this order:
    free fall is exact to rounding).
 3. **Torques** (body): roll/pitch from the thrusts at the motor positions
    (tau = r x F), yaw from each motor's reaction torque
-   (`sitl.thrust_map.yaw_torque_n_m`). Euler's equations with the diagonal
-   inertia, J w' = tau - w x (J w), advance w by one explicit step; the
-   attitude then turns by the exact quaternion exponential of the step's
+   (`sitl.firmware.thrust_map.yaw_torque_n_m`). Euler's equations with the
+   diagonal inertia, J w' = tau - w x (J w), advance w by one explicit step;
+   the attitude then turns by the exact quaternion exponential of the step's
    mean body rate (w_k + w_k+1)/2 and is renormalised.
 4. **Ground** (the plane z = 0): the vehicle never goes below it. On
    touchdown it stops dead (inelastic, friction stops any sliding) and
@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-from sitl.mixer import MotorLayout
+from sitl.firmware.mixer import MotorLayout
 from sitl.profile import Airframe
 
 GRAVITY_M_S2 = 9.81

@@ -20,9 +20,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from sitl.commander import LegacySetpoint
+from sitl.firmware.commander import LegacySetpoint
+from sitl.firmware.thrust_map import command_for_thrust, thrust_function
 from sitl.profile import Profile
-from sitl.thrust_map import command_for_thrust, thrust_function
 
 KP = 4.0
 """Position gain, 1/s^2."""

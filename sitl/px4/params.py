@@ -18,7 +18,7 @@ import dataclasses
 from collections.abc import Iterator
 
 from sitl.profile import PidGains, Profile
-from sitl.state_machine import FailsafeConfig
+from sitl.px4.state_machine import FailsafeConfig
 
 PARAM_TYPE_REAL32 = 9
 """MAV_PARAM_TYPE_REAL32."""

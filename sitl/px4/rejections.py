@@ -1,8 +1,8 @@
 """What the emulator refused, counted by reason and reported without flooding.
 
 Two counters feed it: the codec's (``protocol.codec``: bytes that are not
-an acceptable frame) and the server's (``sitl.server``: frames that decode
-but must not act: another system id, a NaN setpoint, a command with
+an acceptable frame) and the server's (``sitl.px4.server``: frames that
+decode but must not act: another system id, a NaN setpoint, a command with
 non-finite parameters, ...). Nothing here changes what is refused; it
 makes the refusals visible from outside without new protocol:
 

@@ -5,15 +5,15 @@ returns the messages to send; the runner moves the bytes. It behaves like
 a PX4 quadrotor to ground stations and SDKs (``shared/notes/mavlink.md``
 §6): a COMMAND_ACK for every command (UNSUPPORTED for the ones it does not
 implement, addressed to the requester), arming and PX4 modes through
-`sitl.state_machine`, the parameter protocol, PING and TIMESYNC replies, an
+`sitl.px4.state_machine`, the parameter protocol, PING and TIMESYNC replies, an
 empty mission list, a NAK for every file-transfer request, and the
-telemetry streams of `sitl.telemetry`.
+telemetry streams of `sitl.px4.telemetry`.
 
-Attitude targets are validated by `sitl.setpoint_bridge`; a rejected one
+Attitude targets are validated by `sitl.px4.setpoint_bridge`; a rejected one
 is counted, answered with a (rate-limited) STATUSTEXT, and never reaches
 the controller. An accepted one becomes the legacy Crazyflie setpoint and
 is given to the vehicle at once while armed in OFFBOARD. In HOLD and LAND
-the emulator's own position controller (`sitl.autopilot`) sends setpoints
+the emulator's own position controller (`sitl.px4.autopilot`) sends setpoints
 at 100 Hz instead.
 """
 
@@ -45,11 +45,17 @@ from protocol.messages import (
     Timesync,
     Unknown,
 )
-from sitl import autopilot, telemetry
-from sitl.commander import CommanderState, LegacySetpoint
-from sitl.params import PARAM_TYPE_REAL32, ParamTable
-from sitl.setpoint_bridge import AttitudeTarget, SetpointRejected, legacy_setpoint
-from sitl.state_machine import FORCE_MAGIC, FailsafeConfig, Mode, Result, StateMachine
+from sitl.firmware.commander import CommanderState, LegacySetpoint
+from sitl.px4 import autopilot, telemetry
+from sitl.px4.params import PARAM_TYPE_REAL32, ParamTable
+from sitl.px4.setpoint_bridge import AttitudeTarget, SetpointRejected, legacy_setpoint
+from sitl.px4.state_machine import (
+    FORCE_MAGIC,
+    FailsafeConfig,
+    Mode,
+    Result,
+    StateMachine,
+)
 from sitl.vehicle import Vehicle
 
 CMD_NAV_LAND, CMD_DO_SET_MODE, CMD_ARM_DISARM = 21, 176, 400

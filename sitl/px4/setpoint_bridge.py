@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from protocol.frames import wrap_pi
 from protocol.quaternion import euler_zyx_from_q
 from protocol.thrust import legacy_thrust_from_normalized
-from sitl.commander import LegacySetpoint
+from sitl.firmware.commander import LegacySetpoint
 
 YAW_GAIN = 2.0
 """1/s: yaw rate commanded per radian of yaw error when only yaw is given."""

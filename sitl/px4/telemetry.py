@@ -30,7 +30,7 @@ from protocol.modes import LandedState, MavState, base_mode_for, px4_custom_mode
 from protocol.modes import Px4AutoSubMode as Sub
 from protocol.modes import Px4MainMode as Main
 from protocol.quaternion import euler_zyx_from_q
-from sitl.state_machine import Mode
+from sitl.px4.state_machine import Mode
 
 MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4 = 2, 12
 ESTIMATOR_MOCAP = 6
