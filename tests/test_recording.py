@@ -352,7 +352,7 @@ def test_attitude_angles_are_world_flu():
     )
 
 
-def test_only_the_recording_module_imports_rerun():
+def test_only_the_recording_package_imports_rerun():
     users = []
     for path in (ROOT / "offboard").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
@@ -363,7 +363,8 @@ def test_only_the_recording_module_imports_rerun():
                 names = [node.module]
             if any(n.split(".")[0] == "rerun" for n in names):
                 users.append(str(path.relative_to(ROOT)))
-    assert sorted(set(users)) == ["offboard/recording/flight.py"]
+    assert users  # not vacuous: the recording package itself imports rerun
+    assert all(u.startswith("offboard/recording/") for u in users), sorted(users)
 
 
 def free_port() -> int:
