@@ -1,35 +1,58 @@
-"""Flight recordings (Rerun ``.rrd``): the only package that imports ``rerun``."""
+"""Flight recordings (Rerun ``.rrd``): the only package that imports ``rerun``.
 
-from offboard.recording.flight import (
+One recording per flight, and reading one back. Frames and units: world
+frame (x East, y North, z up), SI units; attitudes in world/FLU.
+
+Modules:
+
+- `paths`: the timeline, `time_ns` stamps, the entity-path table and the
+  suffixes of a plan logged again, colours, `to_json`;
+- `blueprint`: the default viewer layout, `flight_blueprint`;
+- `scene`, `planned`, `ticks`: what the writer draws of the mission, the
+  flight plan and each flown tick;
+- `writer`: `FlightRecorder`, its tick buffer, flush thread and SIGTERM
+  handling;
+- `reader`: `read_recording` -> `RecordedFlight` (killed writers included),
+  `recording_entity_paths`;
+- `viewer`: `viewer_command` and `verify_recording` (the rerun CLI);
+- `swarm`: `record_swarm`, a swarm flight's recording;
+- `report`: the thesis' figures from a recording (matplotlib).
+"""
+
+from offboard.recording.blueprint import flight_blueprint
+from offboard.recording.paths import (
     AXES,
-    DEFAULT_VIEWER_URL,
     EULER,
-    FLUSH_TIMEOUT_S,
-    PATH_SAMPLES,
     REPLANS_PATH,
-    SWARM_COLORS,
-    THRUST_ARROW_M,
     TIMELINE,
-    VEHICLE_HALF_SIZE,
-    FlightRecorder,
     FloatArray,
-    RecordedFlight,
-    RecordedSegment,
-    euler_world_deg,
-    flight_blueprint,
     planned_path,
     planned_series,
-    read_recording,
-    record_swarm,
-    recording_entity_paths,
     replan_series,
     segments_document,
     sigma_series,
-    swarm_vehicle_path,
     time_ns,
     to_json,
+)
+from offboard.recording.planned import PATH_SAMPLES
+from offboard.recording.reader import (
+    RecordedFlight,
+    RecordedSegment,
+    read_recording,
+    recording_entity_paths,
+)
+from offboard.recording.swarm import SWARM_COLORS, record_swarm, swarm_vehicle_path
+from offboard.recording.ticks import euler_world_deg
+from offboard.recording.viewer import (
+    DEFAULT_VIEWER_URL,
     verify_recording,
     viewer_command,
+)
+from offboard.recording.writer import (
+    FLUSH_TIMEOUT_S,
+    THRUST_ARROW_M,
+    VEHICLE_HALF_SIZE,
+    FlightRecorder,
 )
 
 __all__ = [

@@ -28,7 +28,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from offboard.recording import AXES, RecordedFlight, read_recording
+from offboard.recording.paths import AXES
+from offboard.recording.reader import RecordedFlight, read_recording
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
