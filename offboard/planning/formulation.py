@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.mission.model import Mission
-from offboard.planning.program import Block, Cone, ConeProgram, assemble
+from offboard.planning.program import Block, Cone, ConeProgram, assemble, block, term
 
 _EPS_T = 1e-9
 """Relative tolerance when deciding whether a node lies in a time window."""
@@ -84,18 +84,6 @@ def window_nodes(start: float, end: float, dt: float, steps: int) -> np.ndarray:
     return np.arange(lo, hi + 1)
 
 
-def _block(name: str, cone: Cone, terms, b, node, group: str, soc_dim: int = 0):
-    """A block from ``terms``: (rows, cols, vals) triplets with local rows."""
-    rows, cols, vals = (np.concatenate(x) for x in zip(*terms, strict=True))
-    return Block(
-        name, cone, rows, cols, vals, np.asarray(b, float), node, group, soc_dim
-    )
-
-
-def _term(rows: np.ndarray, cols: np.ndarray, val: float):
-    return rows, cols, np.full(len(rows), val)
-
-
 def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
     """Start, final and second-difference rows: the exact ZOH, v eliminated."""
     n, dt = m.steps, m.dt
@@ -106,27 +94,27 @@ def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
     k = np.arange(3 * (n - 1))  # rows of the second differences, k-major
     node3 = np.repeat(np.arange(1, n), 3)
     return [
-        _block("start", Cone.ZERO, [_term(i3, i3, 1.0)], m.start_position,
-               np.zeros(3, int), "start"),
-        _block(
+        block("start", Cone.ZERO, [term(i3, i3, 1.0)], m.start_position,
+              np.zeros(3, int), "start"),
+        block(
             "start_velocity", Cone.ZERO,
-            [_term(i3, i3 + 3, 1.0), _term(i3, i3, -1.0), _term(i3, lay.u0 + i3, -h)],
+            [term(i3, i3 + 3, 1.0), term(i3, i3, -1.0), term(i3, lay.u0 + i3, -h)],
             dt * m.start_velocity + h * g, np.zeros(3, int), "start",
         ),
-        _block(
+        block(
             "dynamics", Cone.ZERO,
-            [_term(k, k + 6, 1.0), _term(k, k + 3, -2.0), _term(k, k, 1.0),
-             _term(k, lay.u0 + k, -h), _term(k, lay.u0 + k + 3, -h)],
+            [term(k, k + 6, 1.0), term(k, k + 3, -2.0), term(k, k, 1.0),
+             term(k, lay.u0 + k, -h), term(k, lay.u0 + k + 3, -h)],
             np.tile(2 * h * g, n - 1), node3, "dynamics",
         ),
-        _block(
+        block(
             "final_velocity", Cone.ZERO,
-            [_term(i3, last_r + i3, 1.0), _term(i3, last_r - 3 + i3, -1.0),
-             _term(i3, last_u + i3, h)],
+            [term(i3, last_r + i3, 1.0), term(i3, last_r - 3 + i3, -1.0),
+             term(i3, last_u + i3, h)],
             dt * m.final_velocity - h * g, np.full(3, n), "final",
         ),
-        _block("final", Cone.ZERO, [_term(i3, last_r + i3, 1.0)], m.final_position,
-               np.full(3, n), "final"),
+        block("final", Cone.ZERO, [term(i3, last_r + i3, 1.0)], m.final_position,
+              np.full(3, n), "final"),
     ]  # fmt: skip
 
 
@@ -138,8 +126,8 @@ def waypoint_blocks(m: Mission) -> list[Block]:
         comps = np.flatnonzero(~np.isnan(w.position))
         rows = np.arange(len(comps))
         blocks.append(
-            _block(
-                f"waypoint[{j}]", Cone.ZERO, [_term(rows, 3 * k + comps, 1.0)],
+            block(
+                f"waypoint[{j}]", Cone.ZERO, [term(rows, 3 * k + comps, 1.0)],
                 w.position[comps], np.full(len(comps), k), f"waypoint[{j}]",
             )
         )  # fmt: skip
@@ -159,8 +147,8 @@ def box_block(
         [np.tile(upper[up], len(nodes)), np.tile(-lower[lo], len(nodes))]
     )
     node = np.concatenate([np.repeat(nodes, len(up)), np.repeat(nodes, len(lo))])
-    terms = [_term(rows[:n_up], cols_up, 1.0), _term(rows[n_up:], cols_lo, -1.0)]
-    return _block(name, Cone.NONNEG, terms, b, node, name)
+    terms = [term(rows[:n_up], cols_up, 1.0), term(rows[n_up:], cols_lo, -1.0)]
+    return block(name, Cone.NONNEG, terms, b, node, name)
 
 
 def region_blocks(m: Mission) -> list[Block]:
@@ -190,15 +178,15 @@ def thrust_blocks(m: Mission, lay: Layout) -> list[Block]:
     soc_cols = np.column_stack([sig, lay.u0 + 3 * k, lay.u0 + 3 * k + 1, uz]).ravel()
     v = m.vehicle
     return [
-        _block("thrust_min", Cone.NONNEG, [_term(k, sig, -1.0)], np.full(n, -v.rho1),
-               k, "thrust_min"),
-        _block("thrust_max", Cone.NONNEG, [_term(k, sig, 1.0)], np.full(n, v.rho2),
-               k, "thrust_max"),
-        _block("pointing", Cone.NONNEG,
-               [_term(k, sig, math.cos(v.tilt_max)), _term(k, uz, -1.0)],
-               np.zeros(n), k, "pointing"),
-        _block("lcvx_norm", Cone.SOC, [_term(soc_rows, soc_cols, -1.0)],
-               np.zeros(4 * n), np.repeat(k, 4), "lcvx_norm", soc_dim=4),
+        block("thrust_min", Cone.NONNEG, [term(k, sig, -1.0)], np.full(n, -v.rho1),
+              k, "thrust_min"),
+        block("thrust_max", Cone.NONNEG, [term(k, sig, 1.0)], np.full(n, v.rho2),
+              k, "thrust_max"),
+        block("pointing", Cone.NONNEG,
+              [term(k, sig, math.cos(v.tilt_max)), term(k, uz, -1.0)],
+              np.zeros(n), k, "pointing"),
+        block("lcvx_norm", Cone.SOC, [term(soc_rows, soc_cols, -1.0)],
+              np.zeros(4 * n), np.repeat(k, 4), "lcvx_norm", soc_dim=4),
     ]  # fmt: skip
 
 
@@ -264,8 +252,8 @@ def thrust_rate_block(m: Mission, lay: Layout) -> Block:
     b[0::4] = m.vehicle.jerk_max * m.dt
     b[in_cone(np.arange(len(d.offset)))] = d.offset
     terms = [(in_cone(d.rows), lay.u0 + d.cols, -d.vals)]
-    return _block("thrust_rate", Cone.SOC, terms, b, np.repeat(d.node, 4),
-                  "thrust_rate", soc_dim=4)  # fmt: skip
+    return block("thrust_rate", Cone.SOC, terms, b, np.repeat(d.node, 4),
+                 "thrust_rate", soc_dim=4)  # fmt: skip
 
 
 def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:

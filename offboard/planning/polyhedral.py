@@ -26,14 +26,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from offboard.mission.model import Mission
-from offboard.planning.formulation import (
-    Layout,
-    _block,
-    _term,
-    path_blocks,
-    thrust_rate_steps,
-)
-from offboard.planning.program import Block, Cone, ConeProgram, assemble
+from offboard.planning.formulation import Layout, path_blocks, thrust_rate_steps
+from offboard.planning.program import Block, Cone, ConeProgram, assemble, block, term
 
 
 def thrust_facets(
@@ -72,10 +66,10 @@ def polyhedral_thrust_blocks(
         for axis in range(3)
     ]
     return [
-        _block("thrust_min_inner", Cone.NONNEG, [_term(k, lay.u0 + 3 * k + 2, -1.0)],
-               np.full(n, -m.vehicle.rho1), k, "thrust_min"),
-        _block("thrust_facets", Cone.NONNEG, terms, np.tile(h, n), np.repeat(k, f),
-               "thrust_max"),
+        block("thrust_min_inner", Cone.NONNEG, [term(k, lay.u0 + 3 * k + 2, -1.0)],
+              np.full(n, -m.vehicle.rho1), k, "thrust_min"),
+        block("thrust_facets", Cone.NONNEG, terms, np.tile(h, n), np.repeat(k, f),
+              "thrust_max"),
     ]  # fmt: skip
 
 
@@ -90,8 +84,8 @@ def thrust_rate_box_block(m: Mission, lay: Layout) -> Block:
     cols = lay.u0 + np.concatenate([d.cols, d.cols])
     vals = np.concatenate([d.vals, -d.vals])
     b = np.concatenate([c - d.offset, c + d.offset])
-    return _block("thrust_rate_box", Cone.NONNEG, [(r, cols, vals)], b,
-                  np.tile(np.repeat(d.node, 3), 2), "thrust_rate")  # fmt: skip
+    return block("thrust_rate_box", Cone.NONNEG, [(r, cols, vals)], b,
+                 np.tile(np.repeat(d.node, 3), 2), "thrust_rate")  # fmt: skip
 
 
 def build_qp_program(

@@ -128,6 +128,48 @@ class ConeProgram:
         return out
 
 
+Triplets = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""COO triplets (rows, cols, vals) of part of a block, rows block-local."""
+
+
+def term(rows: np.ndarray, cols: np.ndarray, val: float) -> Triplets:
+    """Triplets with one coefficient ``val`` at every (``rows``, ``cols``) pair.
+
+    Args:
+        rows: block-local row of each entry.
+        cols: variable (column of ``A``) of each entry.
+        val: the coefficient of every entry (unit of the row over the unit
+            of the variable).
+    """
+    return rows, cols, np.full(len(rows), val)
+
+
+def block(
+    name: str,
+    cone: Cone,
+    terms: list[Triplets],
+    b: np.ndarray,
+    node: np.ndarray,
+    group: str,
+    soc_dim: int = 0,
+) -> Block:
+    """A `Block` from ``terms``, the triplets concatenated.
+
+    Args:
+        name: the block's name (``dynamics``, ``waypoint[0]``, ...).
+        cone: the cone of the block's slack.
+        terms: triplets with block-local rows (`term` makes the simple ones).
+        b: right-hand side, one entry per row, in the rows' units.
+        node: the time node of each row.
+        group: what a diagnosis drops together with this block.
+        soc_dim: size of each second-order cone (SOC blocks only).
+    """
+    rows, cols, vals = (np.concatenate(x) for x in zip(*terms, strict=True))
+    return Block(
+        name, cone, rows, cols, vals, np.asarray(b, float), node, group, soc_dim
+    )
+
+
 _CONE_ORDER = (Cone.ZERO, Cone.NONNEG, Cone.SOC)
 
 
