@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from protocol.codec import Codec
+from protocol.enums import MavComponent, MavSeverity
 from protocol.link import UdpLink
 from protocol.messages import StatusText
 from protocol.signing import SigningConfig, load_signing_key
@@ -41,7 +42,7 @@ from sitl.clock import VehicleClock
 from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
 from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.profile import load_profile
-from sitl.px4.server import SEVERITY_CRITICAL, Outgoing, ServerConfig, VehicleServer
+from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
 from sitl.runner import MAX_TICKS_PER_PASS
 from sitl.vehicle import Vehicle
 
@@ -126,7 +127,8 @@ class Fleet:
         shared = None
         if config.one_link:
             first = config.vehicles[0]
-            shared = UdpLink(first.link, Codec(first.system_id, 1, signing))
+            codec = Codec(first.system_id, MavComponent.AUTOPILOT, signing)
+            shared = UdpLink(first.link, codec)
         self.members = [
             _Member(spec, shared, signing, config, k)
             for k, spec in enumerate(config.vehicles)
@@ -200,7 +202,7 @@ class Fleet:
             m.server.sm.request_disarm(now, landed=False, force=True)
             m.vehicle.crash()
             text = f"collision with vehicle {other} at {d:.2f} m: motors cut"
-            m.send([Outgoing(StatusText(severity=SEVERITY_CRITICAL, text=text))])
+            m.send([Outgoing(StatusText(severity=MavSeverity.CRITICAL, text=text))])
             for event in m.server.take_events():
                 _log(now, f"vehicle {me}: {event}")
 

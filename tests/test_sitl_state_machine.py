@@ -1,13 +1,19 @@
 """Arming, modes and the offboard-loss failsafe of the emulator."""
 
-from sitl.px4.state_machine import FailsafeConfig, Mode, Result, StateMachine
+from protocol.enums import MavResult
+from sitl.px4.state_machine import FailsafeConfig, Mode, StateMachine
+
+
+def arm_result(sm: StateMachine, now: float, landed: bool, blocked: str = ""):
+    """The MAV_RESULT of an unforced arming request."""
+    return sm.request_arm(now, landed=landed, blocked=blocked, force=False).result
 
 
 def armed_in_offboard(now: float = 0.0) -> StateMachine:
     sm = StateMachine()
     sm.on_setpoint(now)
-    assert sm.request_mode(now, Mode.OFFBOARD).result is Result.ACCEPTED
-    assert sm.request_arm(now, landed=True, blocked="", force=False).result == 0
+    assert sm.request_mode(now, Mode.OFFBOARD).result is MavResult.ACCEPTED
+    assert arm_result(sm, now, landed=True) is MavResult.ACCEPTED
     return sm
 
 
@@ -15,15 +21,16 @@ def test_offboard_refused_without_setpoints_and_accepted_with_them():
     """No stream: TEMPORARILY_REJECTED with a reason; a fresh setpoint: ACCEPTED."""
     sm = StateMachine()
     verdict = sm.request_mode(1.0, Mode.OFFBOARD)
-    assert verdict.result is Result.TEMPORARILY_REJECTED
+    assert verdict.result is MavResult.TEMPORARILY_REJECTED
     assert "not available" in verdict.reason
     sm.on_setpoint(1.0)
-    assert sm.request_mode(1.2, Mode.OFFBOARD).result is Result.ACCEPTED
+    assert sm.request_mode(1.2, Mode.OFFBOARD).result is MavResult.ACCEPTED
     assert sm.mode is Mode.OFFBOARD
     sm.on_setpoint(0.0)  # a stale stream does not count
     sm2 = StateMachine()
     sm2.on_setpoint(0.0)
-    assert sm2.request_mode(0.41, Mode.OFFBOARD).result is Result.TEMPORARILY_REJECTED
+    verdict = sm2.request_mode(0.41, Mode.OFFBOARD)
+    assert verdict.result is MavResult.TEMPORARILY_REJECTED
 
 
 def test_offboard_loss_switches_to_land_after_the_timeout():
@@ -53,14 +60,14 @@ def test_land_disarms_after_touchdown():
 def test_arming_rules():
     """Arming refused in the air, when blocked, and in OFFBOARD without stream."""
     sm = StateMachine()
-    assert sm.request_arm(0, landed=False, blocked="", force=False).result == 2
-    assert sm.request_arm(0, landed=True, blocked="crashed", force=False).result == 2
-    assert sm.request_arm(0, landed=True, blocked="", force=False).result == 0
-    assert sm.request_disarm(1, landed=False, force=False).result is Result.DENIED
-    assert sm.request_disarm(1, landed=False, force=True).result is Result.ACCEPTED
+    assert arm_result(sm, 0, landed=False) is MavResult.DENIED
+    assert arm_result(sm, 0, landed=True, blocked="crashed") is MavResult.DENIED
+    assert arm_result(sm, 0, landed=True) is MavResult.ACCEPTED
+    assert sm.request_disarm(1, landed=False, force=False).result is MavResult.DENIED
+    assert sm.request_disarm(1, landed=False, force=True).result is MavResult.ACCEPTED
     sm.on_setpoint(2.0)
     sm.request_mode(2.0, Mode.OFFBOARD)
-    assert sm.request_arm(3.0, landed=True, blocked="", force=False).result == 1
+    assert arm_result(sm, 3.0, landed=True) is MavResult.TEMPORARILY_REJECTED
 
 
 def test_preflight_auto_disarm():
@@ -75,4 +82,4 @@ def test_preflight_auto_disarm():
 
 def test_unsupported_mode():
     """A mode the emulator does not implement is UNSUPPORTED, not accepted."""
-    assert StateMachine().request_mode(0, None).result is Result.UNSUPPORTED
+    assert StateMachine().request_mode(0, None).result is MavResult.UNSUPPORTED

@@ -20,9 +20,6 @@ from collections.abc import Iterator
 from sitl.profile import PidGains, Profile
 from sitl.px4.state_machine import FailsafeConfig
 
-PARAM_TYPE_REAL32 = 9
-"""MAV_PARAM_TYPE_REAL32."""
-
 WRITABLE = {
     "COM_OF_LOSS_T": "offboard_loss_s",
     "COM_DISARM_LAND": "disarm_after_land_s",

@@ -25,6 +25,15 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from protocol.codec import Received
+from protocol.enums import (
+    MavCmd,
+    MavComponent,
+    MavMessageId,
+    MavParamType,
+    MavProtocolCapability,
+    MavResult,
+    MavSeverity,
+)
 from protocol.frames import yaw_ned_from_yaw_world
 from protocol.messages import (
     AutopilotVersion,
@@ -47,31 +56,38 @@ from protocol.messages import (
 )
 from sitl.firmware.commander import CommanderState, LegacySetpoint
 from sitl.px4 import autopilot, telemetry
-from sitl.px4.params import PARAM_TYPE_REAL32, ParamTable
+from sitl.px4.params import ParamTable
 from sitl.px4.setpoint_bridge import AttitudeTarget, SetpointRejected, legacy_setpoint
 from sitl.px4.state_machine import (
     FORCE_MAGIC,
     FailsafeConfig,
     Mode,
-    Result,
     StateMachine,
+    Verdict,
 )
 from sitl.vehicle import Vehicle
 
-CMD_NAV_LAND, CMD_DO_SET_MODE, CMD_ARM_DISARM = 21, 176, 400
-CMD_GET_HOME_POSITION, CMD_SET_MESSAGE_INTERVAL, CMD_REQUEST_MESSAGE = 410, 511, 512
-CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
-SEVERITY_CRITICAL, SEVERITY_WARNING, SEVERITY_INFO = 2, 4, 6
 CONTROL_PERIOD_S = 0.01
 """The state machine and the HOLD/LAND controller run at 100 Hz."""
 STREAM_IDS = {
-    0: "HEARTBEAT", 1: "SYS_STATUS", 30: "ATTITUDE", 31: "ATTITUDE_QUATERNION",
-    32: "LOCAL_POSITION_NED", 83: "ATTITUDE_TARGET", 147: "BATTERY_STATUS",
-    242: "HOME_POSITION", 245: "EXTENDED_SYS_STATE",
+    int(MavMessageId[name]): name
+    for name in (
+        "HEARTBEAT", "SYS_STATUS", "ATTITUDE", "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED", "ATTITUDE_TARGET", "BATTERY_STATUS",
+        "HOME_POSITION", "EXTENDED_SYS_STATE",
+    )
 }  # fmt: skip
-CAPABILITIES = 2 | 4 | 8 | 64 | 8192
-"""PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_ATTITUDE_TARGET, MAVLINK2."""
+"""Message id -> name of the streams a client can request or re-time."""
+CAPABILITIES = int(
+    MavProtocolCapability.PARAM_FLOAT
+    | MavProtocolCapability.MISSION_INT
+    | MavProtocolCapability.COMMAND_INT
+    | MavProtocolCapability.SET_ATTITUDE_TARGET
+    | MavProtocolCapability.MAVLINK2
+)
+"""``AUTOPILOT_VERSION.capabilities``: what a ground station may use."""
 FTP_NAK, FTP_ERR_FILE_NOT_FOUND = 129, 10
+"""MAVFTP opcode and error code (of the FTP payload: not in the dialect)."""
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | 255
 """Reported as PX4 1.15.0 release: the PX4 behaviour this emulates."""
 
@@ -91,9 +107,9 @@ class ServerConfig:
     """Identity and failsafe settings of the emulated vehicle."""
 
     system_id: int = 1
-    component_id: int = 1
-    mocap_component_id: int = 197
-    """MAV_COMP_ID_VISUAL_INERTIAL_ODOMETRY: the motion-capture source."""
+    component_id: int = MavComponent.AUTOPILOT
+    mocap_component_id: int = MavComponent.VISUAL_INERTIAL_ODOMETRY
+    """The motion-capture source's component."""
     failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
 
 
@@ -164,7 +180,7 @@ class VehicleServer:
         problem = _command_problem(msg)
         if problem:
             self.rejected["bad_command"] += 1
-            result, extra = Result.DENIED, self._text(now, "bad_command", problem)
+            result, extra = MavResult.DENIED, self._text(now, "bad_command", problem)
         else:
             result, extra = self._run_command(msg, now)
         self._apply_changes()
@@ -176,32 +192,39 @@ class VehicleServer:
 
     def _run_command(
         self, msg: CommandLong | CommandInt, now: float
-    ) -> tuple[Result, list[Outgoing]]:
+    ) -> tuple[MavResult, list[Outgoing]]:
         c = msg.command
-        if c == CMD_ARM_DISARM:
+        if c == MavCmd.COMPONENT_ARM_DISARM:
             return self._arm(msg.param1 >= 0.5, msg.param2 == FORCE_MAGIC, now)
-        if c == CMD_DO_SET_MODE:
+        if c == MavCmd.DO_SET_MODE:
             mode = telemetry.mode_from_px4(int(msg.param2), int(msg.param3))
             return self._verdict(self.sm.request_mode(now, mode), now)
-        if c == CMD_NAV_LAND:
+        if c == MavCmd.NAV_LAND:
             if not self.sm.armed:
-                return Result.DENIED, self._text(now, "land", "land refused: disarmed")
+                text = self._text(now, "land", "land refused: disarmed")
+                return MavResult.DENIED, text
             return self._verdict(self.sm.request_mode(now, Mode.LAND), now)
-        if c in (CMD_REQUEST_MESSAGE, CMD_GET_HOME_POSITION):
-            msg_id = 242 if c == CMD_GET_HOME_POSITION else int(msg.param1)
+        if c in (MavCmd.REQUEST_MESSAGE, MavCmd.GET_HOME_POSITION):
+            home = c == MavCmd.GET_HOME_POSITION
+            msg_id = MavMessageId.HOME_POSITION if home else int(msg.param1)
             reply = self._one_message(msg_id, now)
-            return (Result.ACCEPTED, [reply]) if reply else (Result.DENIED, [])
-        if c == CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            return Result.ACCEPTED, [self._one_message(148, now)]
-        if c == CMD_SET_MESSAGE_INTERVAL:
+            return (MavResult.ACCEPTED, [reply]) if reply else (MavResult.DENIED, [])
+        if c == MavCmd.REQUEST_AUTOPILOT_CAPABILITIES:
+            version = self._one_message(MavMessageId.AUTOPILOT_VERSION, now)
+            return MavResult.ACCEPTED, [version]
+        if c == MavCmd.SET_MESSAGE_INTERVAL:
             return self._set_interval(int(msg.param1), msg.param2), []
-        return Result.UNSUPPORTED, []
+        return MavResult.UNSUPPORTED, []
 
-    def _verdict(self, verdict, now: float) -> tuple[Result, list[Outgoing]]:
+    def _verdict(
+        self, verdict: Verdict, now: float
+    ) -> tuple[MavResult, list[Outgoing]]:
         extra = self._text(now, "command", verdict.reason) if verdict.reason else []
         return verdict.result, extra
 
-    def _arm(self, arm: bool, force: bool, now: float) -> tuple[Result, list[Outgoing]]:
+    def _arm(
+        self, arm: bool, force: bool, now: float
+    ) -> tuple[MavResult, list[Outgoing]]:
         v = self.vehicle
         if not arm:
             return self._verdict(self.sm.request_disarm(now, v.landed, force), now)
@@ -212,10 +235,10 @@ class VehicleServer:
             blocked = f"motors {v.commander_state.name.lower()} (reboot needed)"
         return self._verdict(self.sm.request_arm(now, v.landed, blocked, force), now)
 
-    def _set_interval(self, msg_id: int, interval_us: float) -> Result:
+    def _set_interval(self, msg_id: int, interval_us: float) -> MavResult:
         name = STREAM_IDS.get(msg_id)
         if name is None:
-            return Result.DENIED
+            return MavResult.DENIED
         if interval_us == 0:
             self.intervals[name] = telemetry.DEFAULT_INTERVALS_S[name]
         elif interval_us < 0:
@@ -223,7 +246,7 @@ class VehicleServer:
         else:
             self.intervals[name] = interval_us * 1e-6
         self._next_due[name] = 0.0
-        return Result.ACCEPTED
+        return MavResult.ACCEPTED
 
     def _param_list(self, rx: Received, now: float) -> list[Outgoing]:
         return [self._param_value(name) for name in self.params.values()]
@@ -256,7 +279,7 @@ class VehicleServer:
         names = list(values)
         return Outgoing(
             ParamValue(
-                param_id=name, param_value=values[name], param_type=PARAM_TYPE_REAL32,
+                param_id=name, param_value=values[name], param_type=MavParamType.REAL32,
                 param_count=len(names), param_index=names.index(name),
             )
         )  # fmt: skip
@@ -329,7 +352,7 @@ class VehicleServer:
         chunks = [text[i : i + 50] for i in range(0, len(text), 50)] or [""]
         multi = len(chunks) > 1
         return [
-            Outgoing(StatusText(severity=SEVERITY_WARNING, text=chunk,
+            Outgoing(StatusText(severity=MavSeverity.WARNING, text=chunk,
                                 id=self._text_id if multi else 0, chunk_seq=k))
             for k, chunk in enumerate(chunks)
         ]  # fmt: skip
@@ -388,7 +411,7 @@ class VehicleServer:
 
     def _one_message(self, msg_id: int, now: float) -> Outgoing | None:
         s = self.snapshot(now)
-        if msg_id == 148:
+        if msg_id == MavMessageId.AUTOPILOT_VERSION:
             version = AutopilotVersion(
                 capabilities=CAPABILITIES,
                 flight_sw_version=FLIGHT_SW_VERSION,
@@ -445,10 +468,10 @@ class VehicleServer:
 
 
 _COMMAND_PARAMS = {
-    CMD_ARM_DISARM: ((1, 0, 1),),
-    CMD_DO_SET_MODE: ((1, 0, 255), (2, 0, 255), (3, 0, 255)),
-    CMD_REQUEST_MESSAGE: ((1, 0, 2**24 - 1),),
-    CMD_SET_MESSAGE_INTERVAL: ((1, 0, 2**24 - 1), (2, -1, math.inf)),
+    MavCmd.COMPONENT_ARM_DISARM: ((1, 0, 1),),
+    MavCmd.DO_SET_MODE: ((1, 0, 255), (2, 0, 255), (3, 0, 255)),
+    MavCmd.REQUEST_MESSAGE: ((1, 0, 2**24 - 1),),
+    MavCmd.SET_MESSAGE_INTERVAL: ((1, 0, 2**24 - 1), (2, -1, math.inf)),
 }
 """Per implemented command: (param index, lowest, highest) of what it uses."""
 
@@ -462,7 +485,7 @@ def _command_problem(msg: CommandLong | CommandInt) -> str | None:
     """
     for index, low, high in _COMMAND_PARAMS.get(msg.command, ()):
         value = getattr(msg, f"param{index}")
-        if msg.command == CMD_ARM_DISARM and math.isfinite(value):
+        if msg.command == MavCmd.COMPONENT_ARM_DISARM and math.isfinite(value):
             value = round(value)
         if not math.isfinite(value) or not low <= value <= high:
             return (

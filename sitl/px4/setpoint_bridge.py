@@ -32,6 +32,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from protocol.enums import AttitudeTargetMask
 from protocol.frames import wrap_pi
 from protocol.quaternion import euler_zyx_from_q
 from protocol.thrust import legacy_thrust_from_normalized
@@ -44,11 +45,16 @@ YAW_RATE_LIMIT = math.radians(120.0)
 Q_NORM_TOLERANCE = 1e-3
 """ArduCopter's tolerance on the quaternion norm."""
 
-IGNORE_ROLL_RATE, IGNORE_PITCH_RATE, IGNORE_YAW_RATE = 1, 2, 4
-IGNORE_THRUST, IGNORE_ATTITUDE = 64, 128
+# The type-mask bits the bridge tests, as plain ints (every setpoint tests them).
+IGNORE_ROLL_RATE = int(AttitudeTargetMask.BODY_ROLL_RATE_IGNORE)
+IGNORE_PITCH_RATE = int(AttitudeTargetMask.BODY_PITCH_RATE_IGNORE)
+IGNORE_YAW_RATE = int(AttitudeTargetMask.BODY_YAW_RATE_IGNORE)
+IGNORE_THRUST = int(AttitudeTargetMask.THROTTLE_IGNORE)
+IGNORE_ATTITUDE = int(AttitudeTargetMask.ATTITUDE_IGNORE)
 KNOWN_MASK_BITS = (
     IGNORE_ROLL_RATE | IGNORE_PITCH_RATE | IGNORE_YAW_RATE | IGNORE_THRUST
 ) | IGNORE_ATTITUDE
+"""Every bit but ``THRUST_BODY_SET`` (32): thrust is collective, not a vector."""
 
 
 class SetpointRejected(ValueError):

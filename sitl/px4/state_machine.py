@@ -22,6 +22,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+from protocol.enums import MavResult
+
 FORCE_MAGIC = 21196.0
 """MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the request."""
 
@@ -35,16 +37,6 @@ class Mode(enum.Enum):
     """Controlled descent at the current horizontal position, then disarm."""
     OFFBOARD = "OFFBOARD"
     """Attitude targets from the MAVLink link drive the Crazyflie commander."""
-
-
-class Result(enum.IntEnum):
-    """MAV_RESULT values the state machine answers with."""
-
-    ACCEPTED = 0
-    TEMPORARILY_REJECTED = 1
-    DENIED = 2
-    UNSUPPORTED = 3
-    FAILED = 4
 
 
 @dataclass(frozen=True)
@@ -64,7 +56,7 @@ class FailsafeConfig:
 class Verdict:
     """The answer to a command: a MAV_RESULT and, if refused, why."""
 
-    result: Result
+    result: MavResult
     reason: str = ""
 
 
@@ -99,30 +91,30 @@ class StateMachine:
     ) -> Verdict:
         """Arm; ``blocked`` is a reason the vehicle cannot (crash, lock) or ""."""
         if self.armed:
-            return Verdict(Result.ACCEPTED)
+            return Verdict(MavResult.ACCEPTED)
         if blocked and not force:
-            return Verdict(Result.DENIED, f"arming refused: {blocked}")
+            return Verdict(MavResult.DENIED, f"arming refused: {blocked}")
         if not landed and not force:
             return Verdict(
-                Result.DENIED, "arming refused: vehicle is not on the ground"
+                MavResult.DENIED, "arming refused: vehicle is not on the ground"
             )
         if self.mode is Mode.OFFBOARD and not self.streaming(now):
             return Verdict(
-                Result.TEMPORARILY_REJECTED, "arming refused: no offboard setpoints"
+                MavResult.TEMPORARILY_REJECTED, "arming refused: no offboard setpoints"
             )
         self.armed, self._armed_t, self._took_off = True, now, False
         self._landed_since = None
         self._event("armed")
-        return Verdict(Result.ACCEPTED)
+        return Verdict(MavResult.ACCEPTED)
 
     def request_disarm(self, now: float, landed: bool, force: bool) -> Verdict:
         """Disarm; in the air only with force."""
         if not self.armed:
-            return Verdict(Result.ACCEPTED)
+            return Verdict(MavResult.ACCEPTED)
         if not landed and not force:
-            return Verdict(Result.DENIED, "disarming refused: vehicle is in the air")
+            return Verdict(MavResult.DENIED, "disarming refused: vehicle is in the air")
         self._disarm("disarmed")
-        return Verdict(Result.ACCEPTED)
+        return Verdict(MavResult.ACCEPTED)
 
     def _disarm(self, why: str) -> None:
         self.armed = False
@@ -134,15 +126,15 @@ class StateMachine:
     def request_mode(self, now: float, mode: Mode | None) -> Verdict:
         """Switch mode; None is a mode the emulator does not implement."""
         if mode is None:
-            return Verdict(Result.UNSUPPORTED, "mode not supported by this vehicle")
+            return Verdict(MavResult.UNSUPPORTED, "mode not supported by this vehicle")
         if mode is Mode.OFFBOARD and not self.streaming(now):
             return Verdict(
-                Result.TEMPORARILY_REJECTED,
+                MavResult.TEMPORARILY_REJECTED,
                 "Switching to Offboard is currently not available: no setpoints",
             )
         self.failsafe = ""
         self._set_mode(mode)
-        return Verdict(Result.ACCEPTED)
+        return Verdict(MavResult.ACCEPTED)
 
     def _set_mode(self, mode: Mode) -> None:
         if mode is not self.mode:

@@ -13,6 +13,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from protocol.enums import (
+    EstimatorType,
+    MavAutopilot,
+    MavFrame,
+    MavSysStatusSensor,
+    MavType,
+)
 from protocol.frames import frd_from_flu, ned_from_world, q_ned_frd_from_q_world_flu
 from protocol.messages import (
     Attitude,
@@ -32,12 +39,17 @@ from protocol.modes import Px4MainMode as Main
 from protocol.quaternion import euler_zyx_from_q
 from sitl.px4.state_machine import Mode
 
-MAV_TYPE_QUADROTOR, MAV_AUTOPILOT_PX4 = 2, 12
-ESTIMATOR_MOCAP = 6
-SENSORS = 1 | 2 | 1024 | 2048 | 32768 | (1 << 25)
+SENSORS = int(
+    MavSysStatusSensor.GYRO_3D
+    | MavSysStatusSensor.ACCEL_3D
+    | MavSysStatusSensor.ANGULAR_RATE_CONTROL
+    | MavSysStatusSensor.ATTITUDE_STABILIZATION
+    | MavSysStatusSensor.MOTOR_OUTPUTS
+    | MavSysStatusSensor.BATTERY
+)
 """Gyro, accel, rate control, attitude stabilisation, motor outputs, battery."""
-PREARM_CHECK = 1 << 28
-GEOFENCE = 1 << 20
+PREARM_CHECK = int(MavSysStatusSensor.PREARM_CHECK)
+GEOFENCE = int(MavSysStatusSensor.GEOFENCE)
 BATTERY_CELL_V = 3.9
 """The battery is not modelled: a 1S cell at a constant 3.9 V."""
 
@@ -96,8 +108,8 @@ def heartbeat(s: Snapshot) -> Heartbeat:
         MavState.ACTIVE if s.armed else MavState.STANDBY
     )  # fmt: skip
     return Heartbeat(
-        type=MAV_TYPE_QUADROTOR,
-        autopilot=MAV_AUTOPILOT_PX4,
+        type=MavType.QUADROTOR,
+        autopilot=MavAutopilot.PX4,
         base_mode=base_mode_for(main, s.armed),
         custom_mode=px4_custom_mode(main, sub),
         system_status=int(state),
@@ -136,9 +148,11 @@ def mocap_odometry(t_sample: float, position_world: Sequence[float]) -> Odometry
     """A position-only motion-capture sample: attitude and velocity unknown (NaN)."""
     return Odometry(
         time_usec=int(t_sample * 1e6),
+        frame_id=MavFrame.LOCAL_NED,
+        child_frame_id=MavFrame.BODY_FRD,
         pos_ned=tuple(map(float, ned_from_world(position_world))),
         q_ned_frd=(math.nan, math.nan, math.nan, math.nan),
-        estimator_type=ESTIMATOR_MOCAP,
+        estimator_type=EstimatorType.MOCAP,
     )
 
 
