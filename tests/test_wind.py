@@ -6,8 +6,8 @@ import socket
 import numpy as np
 import pytest
 
+from protocol.frames import GRAVITY_M_S2
 from sitl.cli import build_parser, config_from_args
-from sitl.physics.dynamics import GRAVITY_M_S2
 from sitl.physics.wind import DEFAULT_WIND_DRAG, Gust, WindModel
 from sitl.runner import Sitl, SitlConfig
 

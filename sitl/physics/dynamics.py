@@ -1,8 +1,9 @@
 """6-DOF rigid-body quadrotor with motor lag and a ground plane, fixed 1 ms step.
 
-Frames: world x, y horizontal, z up, gravity (0, 0, -9.81) m/s^2; body FLU
-(x forward, y left, z up). ``q_world_body`` = [w, x, y, z] rotates body
-vectors into the world. SI units throughout.
+Frames: world x, y horizontal, z up, gravity (0, 0, -9.81) m/s^2
+(`protocol.frames.GRAVITY_M_S2`); body FLU (x forward, y left, z up).
+``q_world_body`` = [w, x, y, z] rotates body vectors into the world. SI
+units throughout.
 
 One step of ``dt`` (`RigidBody.step`), in this order:
 
@@ -34,11 +35,9 @@ from __future__ import annotations
 
 import math
 
+from protocol.frames import GRAVITY_M_S2
 from sitl.firmware.mixer import MotorLayout
 from sitl.profile import Airframe
-
-GRAVITY_M_S2 = 9.81
-"""Magnitude of gravity, m/s^2 (world -z)."""
 
 
 class RigidBody:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from protocol.frames import GRAVITY_M_S2
 from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.thrust_map import command_for_thrust, thrust_function
 from sitl.profile import Profile
@@ -34,7 +35,6 @@ TILT_MAX = math.radians(20.0)
 """Largest tilt the failsafe asks for, rad (the firmware's own limit)."""
 YAW_GAIN = 2.0
 """Yaw rate per radian of heading error, 1/s."""
-G = 9.81
 
 
 def _thrust_vector(
@@ -42,8 +42,9 @@ def _thrust_vector(
 ) -> tuple[float, float, float]:
     """The thrust vector m (a - g), its horizontal part limited to the tilt cone."""
     m = profile.airframe.mass_kg
-    fx, fy, fz = m * accel_world[0], m * accel_world[1], m * (accel_world[2] + G)
-    fz = max(fz, 0.2 * m * G)
+    g = GRAVITY_M_S2
+    fx, fy, fz = m * accel_world[0], m * accel_world[1], m * (accel_world[2] + g)
+    fz = max(fz, 0.2 * m * g)
     horizontal = math.hypot(fx, fy)
     limit = fz * math.tan(TILT_MAX)
     if horizontal > limit:
