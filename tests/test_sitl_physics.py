@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from vehicle_helpers import fly, hovering
 
+from protocol.frames import GRAVITY_M_S2
 from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.mixer import mix_plus_2014, mix_x_legacy, motor_layout
 from sitl.firmware.thrust_map import (
@@ -16,7 +17,7 @@ from sitl.firmware.thrust_map import (
     thrust_function,
     yaw_torque_n_m,
 )
-from sitl.physics.dynamics import GRAVITY_M_S2, RigidBody
+from sitl.physics.dynamics import RigidBody
 from sitl.profile import ProfileError, load_profile, profile_names
 from sitl.vehicle import Vehicle
 
