@@ -21,10 +21,11 @@ from typing import IO
 from processes import stop
 
 from protocol.codec import Codec, Received
+from protocol.enums import MavComponent
 from protocol.link import UdpLink
 from protocol.messages import CommandAck, CommandLong, Message
 
-GCS_SYSID, GCS_COMPID = 245, 190
+GCS_SYSID, GCS_COMPID = 245, MavComponent.MISSION_PLANNER
 
 
 @dataclass
@@ -96,7 +97,12 @@ class Client:
         """Send a COMMAND_LONG to 1/1 and return its ACK."""
         values = dict(zip([f"param{i}" for i in range(1, 8)], params, strict=False))
         self.send(
-            CommandLong(target_system=1, target_component=1, command=command, **values)
+            CommandLong(
+                target_system=1,
+                target_component=MavComponent.AUTOPILOT,
+                command=command,
+                **values,
+            )  # fmt: skip
         )
         rx = self.wait_for(
             CommandAck, lambda r: r.message.command == command, during=during

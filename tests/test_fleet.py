@@ -9,6 +9,7 @@ import pytest
 from processes import stop
 
 from protocol.codec import Codec, Received
+from protocol.enums import MavCmd, MavComponent, MavResult
 from protocol.link import UdpLink
 from protocol.messages import CommandAck, CommandLong, Heartbeat, StatusText
 from protocol.modes import BaseMode
@@ -18,13 +19,13 @@ from sitl.physics.contact import ContactMonitor, close_pairs
 from sitl.physics.mocap import MocapConfig
 
 pytestmark = pytest.mark.timeout(60)
-ARM = 400
+ARM = MavCmd.COMPONENT_ARM_DISARM
 GCS = Codec(245, 190)
 
 
 def _arm(target: int) -> CommandLong:
-    return CommandLong(target_system=target, target_component=1, command=ARM,
-                       param1=1.0)  # fmt: skip
+    return CommandLong(target_system=target, target_component=MavComponent.AUTOPILOT,
+                       command=ARM, param1=1.0)  # fmt: skip
 
 
 def test_close_pairs_against_brute_force_distances():
@@ -70,7 +71,7 @@ def test_mid_air_contact_crashes_both_and_spares_the_third():
         got = _receive(clients, 0.3, fleet)
         for k in range(3):
             acks = [r.message for r in got[k] if isinstance(r.message, CommandAck)]
-            assert [a.result for a in acks] == [0], acks  # armed on the ground
+            assert [a.result for a in acks] == [MavResult.ACCEPTED], acks  # landed
         v1, v2, v3 = (m.vehicle for m in fleet.members)
         v1.set_state((0, 0, 1.0), (1.0, 0, 0))  # 0.6 m apart, closing at 2 m/s
         v2.set_state((0.6, 0, 1.0), (-1.0, 0, 0))
@@ -131,7 +132,7 @@ def test_cli_fleet_on_one_link_routes_by_id_and_reports_ground_contact():
             seen += gcs.recv(0.05)
         acks = {r.src_system: r.message.result for r in seen
                 if isinstance(r.message, CommandAck)}  # fmt: skip
-        assert acks == {2: 2, 3: 0}  # 2 DENIED (crashed), 3 ACCEPTED, 1 silent
+        assert acks == {2: MavResult.DENIED, 3: MavResult.ACCEPTED}  # crashed; 1 silent
         texts = {(r.src_system, r.message.text) for r in seen
                  if isinstance(r.message, StatusText)}  # fmt: skip
         assert (1, "collision with vehicle 2 at 0.10 m: motors cut") in texts

@@ -18,6 +18,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 from sitl_harness import running_sitl
 
 from protocol.codec import Codec
+from protocol.enums import (
+    TYPE_MASK_ATTITUDE,
+    MavCmd,
+    MavMessageId,
+    MavParamType,
+    MavResult,
+)
 from protocol.messages import (
     AutopilotVersion,
     CommandLong,
@@ -30,13 +37,19 @@ from protocol.messages import (
     SetAttitudeTarget,
     StatusText,
 )
-from protocol.modes import BaseMode, mode_name
+from protocol.modes import BaseMode, Px4MainMode, mode_name
 from sitl.px4.rejections import RejectionLog
 
 EXAMPLES = 1500
 FLOOD = 20_000
-ARM, SET_MODE, LAND, SET_INTERVAL, REQUEST_MESSAGE = 400, 176, 21, 511, 512
-STATE_CHANGING_IDS = {23, 75, 76, 82}  # PARAM_SET, COMMAND_INT/LONG, SET_ATT_TARGET
+ARM, SET_MODE = MavCmd.COMPONENT_ARM_DISARM, MavCmd.DO_SET_MODE
+SET_INTERVAL, REQUEST_MESSAGE = MavCmd.SET_MESSAGE_INTERVAL, MavCmd.REQUEST_MESSAGE
+STATE_CHANGING_IDS = {
+    MavMessageId.PARAM_SET,
+    MavMessageId.COMMAND_INT,
+    MavMessageId.COMMAND_LONG,
+    MavMessageId.SET_ATTITUDE_TARGET,
+}
 GCS = Codec(245, 190)
 SPOOF = Codec(1, 1)  # claims to be the vehicle itself
 
@@ -104,7 +117,8 @@ def bad_setpoint(draw) -> bytes:
         st.one_of(non_finite, st.floats(1.001, 1e30), st.floats(-1e30, -1e-6))
     )
     msg = SetAttitudeTarget(time_boot_ms=0, target_system=1, target_component=1,
-                            type_mask=7, q_ned_frd=q, thrust=thrust)  # fmt: skip
+                            type_mask=TYPE_MASK_ATTITUDE, q_ned_frd=q,
+                            thrust=thrust)  # fmt: skip
     return encode(msg)
 
 
@@ -114,11 +128,13 @@ def bad_command(draw) -> bytes:
     if kind == "arm":
         msg = command(ARM, param1=draw(bad_arm), param2=draw(st.floats(width=32)))
     elif kind == "mode":
-        params = [1.0, 6.0, 3.0]  # OFFBOARD would be valid; spoil one of them
+        # in range (OFFBOARD's base and main mode, a sub-mode); spoil one of them
+        params = [float(BaseMode.CUSTOM_MODE_ENABLED), float(Px4MainMode.OFFBOARD), 3.0]
         params[draw(st.integers(0, 2))] = draw(bad_byte)
         msg = command(SET_MODE, param1=params[0], param2=params[1], param3=params[2])
     elif kind == "interval":
-        msg = command(SET_INTERVAL, param1=32.0, param2=draw(non_finite))
+        position = float(MavMessageId.LOCAL_POSITION_NED)
+        msg = command(SET_INTERVAL, param1=position, param2=draw(non_finite))
     else:
         msg = command(REQUEST_MESSAGE, param1=draw(st.one_of(non_finite, bad_byte)))
     return encode(msg)
@@ -128,7 +144,8 @@ def bad_command(draw) -> bytes:
 def bad_param(draw) -> bytes:
     name = draw(st.sampled_from(["COM_OF_LOSS_T", "COM_DISARM_LAND", "CF_MASS"]))
     return encode(ParamSet(target_system=1, target_component=1, param_id=name,
-                           param_value=draw(non_finite), param_type=9))  # fmt: skip
+                           param_value=draw(non_finite),
+                           param_type=MavParamType.REAL32))  # fmt: skip
 
 
 @st.composite
@@ -199,8 +216,8 @@ def test_hostile_datagrams_neither_crash_nor_stall_nor_change_the_vehicle():
         after = vehicle_state(c)
         c.send(Ping(time_usec=7, seq=7, target_system=0, target_component=0))
         c.wait_for(Ping, lambda r: r.message.seq == 7)
-        ack = c.command(REQUEST_MESSAGE, 148.0)
-        assert ack.result == 0
+        ack = c.command(REQUEST_MESSAGE, MavMessageId.AUTOPILOT_VERSION)
+        assert ack.result == MavResult.ACCEPTED
         c.wait_for(AutopilotVersion)
         rates = c.pump(1.0)
         texts = [r.message.text for r in c.seen if isinstance(r.message, StatusText)]

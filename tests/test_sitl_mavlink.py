@@ -5,9 +5,22 @@ import struct
 import time
 
 import pytest
+from pymavlink import mavutil
 from sitl_harness import running_sitl
 
 from protocol.codec import Codec
+from protocol.enums import (
+    TYPE_MASK_ATTITUDE,
+    AttitudeTargetMask,
+    MavAutopilot,
+    MavCmd,
+    MavComponent,
+    MavMessageId,
+    MavParamType,
+    MavProtocolCapability,
+    MavResult,
+    MavType,
+)
 from protocol.messages import (
     AttitudeTarget,
     AutopilotVersion,
@@ -29,14 +42,20 @@ from protocol.messages import (
     StatusText,
     Timesync,
 )
-from protocol.modes import BaseMode, mode_name
+from protocol.modes import BaseMode, LandedState, Px4MainMode, mode_name
 from protocol.signing import SigningConfig, write_signing_key
 
-ARM, SET_MODE, SET_INTERVAL, REQUEST_MESSAGE = 400, 176, 511, 512
+ARM, SET_MODE = MavCmd.COMPONENT_ARM_DISARM, MavCmd.DO_SET_MODE
+SET_INTERVAL, REQUEST_MESSAGE = MavCmd.SET_MESSAGE_INTERVAL, MavCmd.REQUEST_MESSAGE
+OFFBOARD = (BaseMode.CUSTOM_MODE_ENABLED, Px4MainMode.OFFBOARD)
+"""DO_SET_MODE param1, param2 of PX4's OFFBOARD."""
+ACCEPTED = MavResult.ACCEPTED
+ATTITUDE = TYPE_MASK_ATTITUDE
+"""Attitude + thrust, body rates ignored."""
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 
 
-def setpoint(thrust=0.3, q=LEVEL, mask=7, target=1) -> SetAttitudeTarget:
+def setpoint(thrust=0.3, q=LEVEL, mask=ATTITUDE, target=1) -> SetAttitudeTarget:
     return SetAttitudeTarget(
         time_boot_ms=0, target_system=target, target_component=1,
         type_mask=mask, q_ned_frd=q, thrust=thrust,
@@ -51,7 +70,7 @@ def test_heartbeat_identity_and_streams():
     assert 2 <= len(beats) <= 3
     hb = beats[0].message
     assert (beats[0].src_system, beats[0].src_component) == (1, 1)
-    assert (hb.type, hb.autopilot) == (2, 12)
+    assert (hb.type, hb.autopilot) == (MavType.QUADROTOR, MavAutopilot.PX4)
     assert hb.base_mode & BaseMode.CUSTOM_MODE_ENABLED
     assert not hb.base_mode & BaseMode.SAFETY_ARMED
     assert mode_name(hb.custom_mode) == "AUTO.LOITER"
@@ -61,43 +80,46 @@ def test_heartbeat_identity_and_streams():
         "ExtendedSysState", "SysStatus", "BatteryStatus",
     }  # fmt: skip
     odo = [r for r in got if isinstance(r.message, Odometry)]
-    assert all(r.src_component == 197 for r in odo)
+    assert all(r.src_component == MavComponent.VISUAL_INERTIAL_ODOMETRY for r in odo)
     assert len(odo) == pytest.approx(220, rel=0.15)  # 100 Hz mocap
     assert all(math.isnan(v) for v in odo[0].message.vel_frd)
     assert all(math.isnan(v) for v in odo[0].message.q_ned_frd)
     landed = [r.message for r in got if isinstance(r.message, ExtendedSysState)]
-    assert landed[0].landed_state == 1  # on the ground
+    assert landed[0].landed_state == LandedState.ON_GROUND
 
 
 def test_commands_are_acked_to_the_requester():
     """Arm/disarm accepted, unknown command UNSUPPORTED, ACK addressed to us."""
     with running_sitl() as c:
         ack = c.command(ARM, 1.0)
-        assert ack.result == 0 and (ack.target_system, ack.target_component) == (
-            245,
-            190,
-        )
+        assert ack.result == ACCEPTED
+        assert (ack.target_system, ack.target_component) == (245, 190)
         c.wait_for(Heartbeat, lambda r: r.message.base_mode & BaseMode.SAFETY_ARMED)
-        assert c.command(ARM, 0.0).result == 0
-        assert c.command(31000).result == 3  # MAV_CMD_USER_1: unsupported
-        ack = c.command(REQUEST_MESSAGE, 148)
-        assert ack.result == 0
-        c.wait_for(AutopilotVersion, lambda r: r.message.capabilities & 8192)
-        assert c.command(REQUEST_MESSAGE, 242).result == 0
+        assert c.command(ARM, 0.0).result == ACCEPTED
+        assert c.command(31000).result == MavResult.UNSUPPORTED  # WAYPOINT_USER_1
+        ack = c.command(REQUEST_MESSAGE, MavMessageId.AUTOPILOT_VERSION)
+        assert ack.result == ACCEPTED
+        c.wait_for(
+            AutopilotVersion,
+            lambda r: r.message.capabilities & MavProtocolCapability.MAVLINK2,
+        )
+        ack = c.command(REQUEST_MESSAGE, MavMessageId.HOME_POSITION)
+        assert ack.result == ACCEPTED
         c.wait_for(HomePosition)
 
 
 def test_offboard_needs_setpoints_and_loss_triggers_land():
     """OFFBOARD refused without a stream, accepted with one; loss -> AUTO.LAND."""
     with running_sitl() as c:
-        refused = c.command(SET_MODE, 1, 6)
-        assert refused.result == 1  # TEMPORARILY_REJECTED
+        refused = c.command(SET_MODE, *OFFBOARD)
+        assert refused.result == MavResult.TEMPORARILY_REJECTED
         c.wait_for(StatusText, lambda r: "Offboard" in r.message.text)
         stream = lambda: c.send(setpoint(0.75))  # noqa: E731
         c.stream_for(0.5, lambda: setpoint(0.75))
-        assert c.command(SET_INTERVAL, 0, 20_000, during=stream).result == 0
-        assert c.command(SET_MODE, 1, 6, during=stream).result == 0
-        assert c.command(ARM, 1.0, during=stream).result == 0
+        ack = c.command(SET_INTERVAL, MavMessageId.HEARTBEAT, 20_000, during=stream)
+        assert ack.result == ACCEPTED
+        assert c.command(SET_MODE, *OFFBOARD, during=stream).result == ACCEPTED
+        assert c.command(ARM, 1.0, during=stream).result == ACCEPTED
         c.wait_for(
             LocalPositionNed, lambda r: r.message.pos_ned[2] < -0.3, during=stream
         )
@@ -113,8 +135,8 @@ def test_offboard_needs_setpoints_and_loss_triggers_land():
         (setpoint(q=(math.nan, 0.0, 0.0, 0.0), thrust=0.71), "finite"),
         (setpoint(q=(0.9, 0.0, 0.0, 0.0), thrust=0.72), "unit"),
         (setpoint(thrust=1.5), "thrust"),
-        (setpoint(mask=32, thrust=0.74), "type_mask"),
-        (setpoint(mask=128, thrust=0.75), "type_mask"),
+        (setpoint(mask=AttitudeTargetMask.THRUST_BODY_SET, thrust=0.74), "type_mask"),
+        (setpoint(mask=AttitudeTargetMask.ATTITUDE_IGNORE, thrust=0.75), "type_mask"),
     ],
 )
 def test_bad_setpoints_are_rejected_and_never_applied(bad, word):
@@ -168,11 +190,11 @@ def test_ping_timesync_params_missions_and_ftp():
             v.param_id for v in values
         }
         c.send(ParamSet(target_system=1, target_component=1, param_id="COM_OF_LOSS_T",
-                        param_value=0.3, param_type=9))  # fmt: skip
+                        param_value=0.3, param_type=MavParamType.REAL32))  # fmt: skip
         echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "COM_OF_LOSS_T")
         assert echo.message.param_value == pytest.approx(0.3)
         c.send(ParamSet(target_system=1, target_component=1, param_id="CF_MASS",
-                        param_value=1.0, param_type=9))  # fmt: skip
+                        param_value=1.0, param_type=MavParamType.REAL32))  # fmt: skip
         echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "CF_MASS")
         assert echo.message.param_value == pytest.approx(0.029)
         c.send(MissionRequestList(target_system=1, target_component=1))
@@ -208,23 +230,21 @@ def test_disarmed_vehicle_ignores_thrust_and_ack_denies_disarm_in_air():
         ]
         assert all(abs(m.pos_ned[2]) < 1e-6 for m in got)  # disarmed: no climb
         c.stream_for(0.2, lambda: setpoint(0.8))
-        assert c.command(SET_MODE, 1, 6, during=stream).result == 0
-        assert c.command(ARM, 1.0, during=stream).result == 0
+        assert c.command(SET_MODE, *OFFBOARD, during=stream).result == ACCEPTED
+        assert c.command(ARM, 1.0, during=stream).result == ACCEPTED
         c.wait_for(
             LocalPositionNed, lambda r: r.message.pos_ned[2] < -0.2, during=stream
         )
         ack = c.command(ARM, 0.0, during=stream)
-        assert ack.result == 2  # DENIED in the air
+        assert ack.result == MavResult.DENIED  # in the air
         assert isinstance(ack, CommandAck)
 
 
 def test_sigterm_exits_cleanly_and_the_tlog_reads_back(tmp_path):
     """SIGTERM ends the SITL with status 0; its tlog holds both directions."""
-    from pymavlink import mavutil
-
     tlog = tmp_path / "vehicle.tlog"
     with running_sitl("--tlog", str(tlog)) as c:
-        assert c.command(ARM, 1.0).result == 0
+        assert c.command(ARM, 1.0).result == ACCEPTED
         c.pump(0.3)
         c.process.terminate()
         assert c.process.wait(timeout=5) == 0
@@ -246,4 +266,4 @@ def test_signed_vehicle_refuses_unsigned_commands(tmp_path):
         assert got and not [r for r in got if isinstance(r.message, CommandAck)]
         assert all(r.raw[2] & 0x01 for r in got)  # its frames carry signatures
         c.link.codec = Codec(245, 190, SigningConfig(key=key))
-        assert c.command(ARM, 1.0).result == 0
+        assert c.command(ARM, 1.0).result == ACCEPTED
