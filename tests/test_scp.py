@@ -1,24 +1,23 @@
 """Keep-out obstacles by sequential convex programming (single vehicle)."""
 
 import dataclasses
+import json
 import math
 import textwrap
+import tomllib
 
 import cvxpy as cp
 import numpy as np
 import pytest
 
+from offboard.cli.main import main
 from offboard.mission.file import load_mission, mission_from_dict
 from offboard.mission.model import Corridor, MissionError
 from offboard.mission.obstacles import Box, Cylinder
 from offboard.planning import plan
 from offboard.planning.backends.clarabel_ import solve_clarabel
-from offboard.planning.nonconvex.scp import (
-    ScpSettings,
-    _Stack,
-    initial_guesses,
-    keepout_halfspaces,
-)
+from offboard.planning.nonconvex.scp import ScpSettings, initial_guesses
+from offboard.planning.nonconvex.stack import StackedProgram, keepout_halfspaces
 
 TOL = 1e-6
 RADIUS = 0.5  # m: a trust region the first step clears the box within (no slack)
@@ -130,7 +129,7 @@ def test_first_scp_subproblem_matches_an_independent_cvxpy_formulation():
         [m], refs, [], 0.0, (s.obstacle_margin_m, 0.0), RADIUS * 3**0.5
     )
     assert keep.size > 0 and sep.size == 0
-    stack = _Stack([m])
+    stack = StackedProgram([m])
     ours = solve_clarabel(stack.program(keep, sep, refs, RADIUS, s.slack_weight))
     assert stack.slack_sum(ours.z) <= 1e-7
     prob, r_ref = _oracle_subproblem(m, keep, refs[0].position, RADIUS)
@@ -189,8 +188,6 @@ BASE = textwrap.dedent(
     ],
 )  # fmt: skip
 def test_obstacle_errors_name_the_key(obstacle, key, expected):
-    import tomllib
-
     doc = tomllib.loads(BASE + "[[obstacles]]\n" + obstacle)
     with pytest.raises(MissionError) as info:
         mission_from_dict(doc)
@@ -199,8 +196,6 @@ def test_obstacle_errors_name_the_key(obstacle, key, expected):
 
 
 def test_obstacles_need_a_fixed_tf():
-    import tomllib
-
     text = BASE.replace("tf = 4.0", 'tf = "min"')
     text += '[[obstacles]]\nkind = "box"\nlo = [0, 2, 0]\nhi = [1, 2.2, 1]\n'
     with pytest.raises(MissionError) as info:
@@ -209,8 +204,6 @@ def test_obstacles_need_a_fixed_tf():
 
 
 def test_obstacles_must_be_an_array_of_tables():
-    import tomllib
-
     with pytest.raises(MissionError) as info:
         mission_from_dict(tomllib.loads("obstacles = 3\n" + BASE))
     assert info.value.key == "[[obstacles]]"
@@ -234,10 +227,6 @@ def test_signed_distances_are_exact():
 
 
 def test_cli_prints_scp_facts(capsys):
-    import json
-
-    from offboard.cli.main import main
-
     assert main(["plan", "box_obstacle"]) == 0
     text = capsys.readouterr().out
     assert "SCP" in text and "converged" in text and "clearance" in text

@@ -1,1 +1,145 @@
-"""Solver backends: each turns a `ConeProgram` into a `ConeSolution`."""
+"""Solver backends behind one small interface, looked up by name in `BACKENDS`.
+
+A `Backend` builds a mission's `ConeProgram` and solves any `ConeProgram`
+into a `ConeSolution`. The registry is a plain dict, as qpsolvers keeps its
+solvers: ``BACKENDS[settings.backend]`` is the one place the backend's name
+is read.
+
+- "clarabel": the lossless-convex minimum-fuel SOCP (`build_program`),
+  solved by Clarabel's interior-point method (the reference).
+- "qpsolvers": the minimum-energy QP with a polyhedral inner thrust set
+  (`build_qp_program`), solved by any QP solver qpsolvers has.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from offboard.mission.model import Mission
+from offboard.planning.backends.clarabel_ import ClarabelSettings, solve_clarabel
+from offboard.planning.backends.qpsolvers_ import available_solvers, solve_qpsolvers
+from offboard.planning.formulation import build_program
+from offboard.planning.polyhedral import build_qp_program
+from offboard.planning.program import ConeProgram
+from offboard.planning.solution import ConeSolution
+
+
+class BackendOptions(Protocol):
+    """What a backend reads from the planner's settings (`PlannerSettings`)."""
+
+    @property
+    def clarabel(self) -> ClarabelSettings:
+        """Clarabel settings for the SOCP."""
+        ...
+
+    @property
+    def qp_solver(self) -> str:
+        """The QP solver, by its qpsolvers name."""
+        ...
+
+    @property
+    def azimuth_facets(self) -> int:
+        """Azimuth facets of the polyhedral thrust set."""
+        ...
+
+    @property
+    def elevation_facets(self) -> int:
+        """Elevation facets of the polyhedral thrust set."""
+        ...
+
+    @property
+    def qp_options(self) -> tuple[tuple[str, float | bool], ...]:
+        """Extra keyword settings of the QP solver, as (name, value) pairs."""
+        ...
+
+
+@dataclass(frozen=True)
+class Backend:
+    """One way to turn a mission into a solved program.
+
+    Attributes:
+        name: the key of the backend in `BACKENDS` (``settings.backend``).
+        socp: it solves the lossless-convex SOCP itself: ``z`` holds the
+            slack sigma and an infeasible solve proves the mission
+            infeasible. False for an inner approximation (the QP): ``z =
+            [r, u]``, sigma is ``|u|``, and infeasibility proves nothing.
+        build: ``(mission, options, excluded groups) -> program``.
+        solve: ``(program, options, warm start z or None) -> solution``;
+            infeasibility is a status, other failures raise `SolverFailed`.
+        label: ``options -> name`` reported in `SolveStats.backend`.
+        check: raises ValueError when ``options`` cannot run on this machine.
+    """
+
+    name: str
+    socp: bool
+    build: Callable[[Mission, BackendOptions, frozenset[str]], ConeProgram]
+    solve: Callable[[ConeProgram, BackendOptions, np.ndarray | None], ConeSolution]
+    label: Callable[[BackendOptions], str]
+    check: Callable[[BackendOptions], None]
+
+
+def _build_socp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeProgram:
+    """The minimum-fuel SOCP of ``m`` without the groups in ``exclude``."""
+    return build_program(m, exclude)
+
+
+def _solve_socp(
+    p: ConeProgram, s: BackendOptions, warm_start: np.ndarray | None
+) -> ConeSolution:
+    """Solve with Clarabel; an interior-point method takes no warm start."""
+    return solve_clarabel(p, s.clarabel)
+
+
+def _build_qp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeProgram:
+    """The minimum-energy QP of ``m`` with the settings' thrust facets."""
+    return build_qp_program(m, s.azimuth_facets, s.elevation_facets, tuple(exclude))
+
+
+def _solve_qp(
+    p: ConeProgram, s: BackendOptions, warm_start: np.ndarray | None
+) -> ConeSolution:
+    """Solve with the settings' QP solver, ``warm_start`` as its initial guess."""
+    return solve_qpsolvers(p, s.qp_solver, warm_start, dict(s.qp_options))
+
+
+def _check_qp(s: BackendOptions) -> None:
+    """Raise ValueError when the QP solver is not installed."""
+    if s.qp_solver not in available_solvers():
+        raise ValueError(
+            f"qp_solver = {s.qp_solver!r}: expected an installed QP solver, "
+            f"one of {', '.join(available_solvers())}"
+        )
+
+
+def _check_nothing(s: BackendOptions) -> None:
+    """Clarabel is a dependency: always there."""
+
+
+BACKENDS: dict[str, Backend] = {
+    "clarabel": Backend(
+        name="clarabel",
+        socp=True,
+        build=_build_socp,
+        solve=_solve_socp,
+        label=lambda s: "clarabel",
+        check=_check_nothing,
+    ),
+    "qpsolvers": Backend(
+        name="qpsolvers",
+        socp=False,
+        build=_build_qp,
+        solve=_solve_qp,
+        label=lambda s: f"qpsolvers:{s.qp_solver}",
+        check=_check_qp,
+    ),
+}
+"""Every backend by name; ``PlannerSettings.backend`` is one of the keys."""
+
+REFERENCE = "clarabel"
+"""The backend that proves feasibility (the SOCP): diagnoses and SCP use it."""
+
+__all__ = ["BACKENDS", "REFERENCE", "Backend", "BackendOptions", "ClarabelSettings"]

@@ -5,7 +5,8 @@ about the last trajectory into half-spaces (`offboard.planning.nonconvex.keepout
 and solves the same lossless-convex SOCP as `plan` (the blocks of
 `build_program`, one copy per vehicle when several are planned together)
 with the half-spaces as extra nonnegative rows ("keepout", "separation")
-and a trust region.
+and a trust region (`offboard.planning.nonconvex.stack`). This module is
+the loop; `offboard.planning.nonconvex.result` makes its plans.
 
 - Initial guess: each vehicle's plan without keep-outs. A guess that
   comes closer than the separation to k others (a symmetric swap makes
@@ -42,38 +43,35 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 
 from offboard.mission.model import Mission
-from offboard.planning import checks
-from offboard.planning.backends.clarabel_ import solve_clarabel
+from offboard.planning import checks, convex
+from offboard.planning.backends import BACKENDS, REFERENCE
 from offboard.planning.diagnosis import Diagnosis
 from offboard.planning.errors import InfeasibleMission
-from offboard.planning.formulation import (
-    Layout,
-    build_program,
-    velocities_from_positions,
-)
 from offboard.planning.nonconvex.keepout import (
-    Halfspaces,
     Trajectory,
-    chord_clearances,
     clearance,
     min_separation,
-    obstacle_rows,
-    pair_chord_distances,
-    pair_rows,
     right_of,
 )
-from offboard.planning.plan import Plan, SolveStats
-from offboard.planning.program import BlockSpan, Cone, ConeProgram
+from offboard.planning.nonconvex.result import ScpResult, to_plan, trajectory_of
+from offboard.planning.nonconvex.stack import (
+    StackedProgram,
+    keepout_halfspaces,
+    violation,
+)
+from offboard.planning.plan import Plan
+from offboard.planning.settings import DEFAULT_SETTINGS, PlannerSettings
+from offboard.planning.solution import ConeSolution
 
-_TRACE = os.environ.get("SCP_TRACE")
+_SOCP = BACKENDS[REFERENCE]
+"""The backend of every SCP solve (with `DEFAULT_SETTINGS`): the SOCP."""
 
 
 @dataclass(frozen=True)
@@ -117,63 +115,6 @@ class ScpSettings:
     slack_weight: float = 1e3
 
 
-@dataclass(frozen=True)
-class ScpStats(SolveStats):
-    """`SolveStats` of an SCP plan, with the SCP's own facts.
-
-    ``iterations`` is the solver iterations of the last convex solve,
-    ``solves`` all convex solves (initial guesses included), ``build_s``
-    and ``solve_s`` are summed over the SCP iterations.
-
-    Attributes:
-        scp_iterations: SCP iterations (convex subproblems solved).
-        converged: the convergence test passed (else the iteration limit).
-        worst_clearance_m: smallest obstacle clearance in continuous time
-            (sampled, `keepout.clearance`), m; inf without obstacles.
-        clearance_resolution_m: the sampled clearance is exact to this, m.
-        min_separation_m: smallest distance to another vehicle in
-            continuous time, m; inf when planned alone.
-        lossless_gaps: max (sigma - |u|) of every iterate, m/s^2.
-        fuel_history: fuel of every iterate, m/s.
-        margin_m: obstacle margin in force at the end, m.
-    """
-
-    scp_iterations: int = 0
-    converged: bool = False
-    worst_clearance_m: float = math.inf
-    clearance_resolution_m: float = 0.0
-    min_separation_m: float = math.inf
-    lossless_gaps: tuple[float, ...] = ()
-    fuel_history: tuple[float, ...] = ()
-    margin_m: float = 0.0
-
-
-@dataclass(frozen=True)
-class ScpResult:
-    """Trajectories of the planned vehicles and how the SCP went."""
-
-    trajectories: tuple[Trajectory, ...]
-    sigmas: tuple[np.ndarray, ...]
-    fuels: tuple[float, ...]
-    iterations: int
-    converged: bool
-    lossless_gaps: tuple[float, ...]
-    fuel_history: tuple[float, ...]
-    worst_clearance_m: float
-    clearance_resolution_m: float
-    min_separation_m: float
-    margin_m: float
-    solves: int
-    solver_iterations: int
-    build_s: float
-    solve_s: float
-
-
-def trajectory_of(p: Plan) -> Trajectory:
-    """The `Trajectory` of a plan."""
-    return Trajectory(p.position, p.velocity, p.accel)
-
-
 def initial_guesses(
     missions: list[Mission],
     fixed: list[Trajectory],
@@ -192,10 +133,10 @@ def initial_guesses(
 
     Returns the guesses and the convex solves spent.
     """
-    from offboard.planning.api import PlannerSettings, plan
-
     guesses = [
-        trajectory_of(plan(dataclasses.replace(m, obstacles=()), PlannerSettings()))
+        trajectory_of(
+            convex.plan(dataclasses.replace(m, obstacles=()), DEFAULT_SETTINGS)
+        )
         for m in missions
     ]
     if not separation:
@@ -220,202 +161,13 @@ def initial_guesses(
     return nudged, len(missions)
 
 
-class _Stack:
-    """The SOCPs of M vehicles side by side, ready for extra rows.
-
-    Rows are reordered so all zero-cone rows come first, then the
-    nonnegative rows (the extra half-spaces and trust region at their
-    end), then the second-order cones, as Clarabel wants.
-    """
-
-    def __init__(self, missions: list[Mission]):
-        self.missions = missions
-        self.programs = [build_program(m) for m in missions]
-        self.width = self.programs[0].shape[1]
-        self.offsets = [i * self.width for i in range(len(missions))]
-        n = self.width * len(missions)
-        self.q = np.concatenate([p.q for p in self.programs])
-        parts = {"zero": [], "nonneg": [], "soc": []}
-        for p in self.programs:
-            z, nn = p.n_zero, p.n_zero + p.n_nonneg
-            for key, rows in (("zero", slice(0, z)), ("nonneg", slice(z, nn))):
-                parts[key].append((p.A[rows], p.b[rows]))
-            parts["soc"].append((p.A[nn:], p.b[nn:]))
-        self.sections = {
-            key: (
-                sp.block_diag([a for a, _ in v], format="csr")
-                if sum(a.shape[0] for a, _ in v)
-                else sp.csr_matrix((0, n)),
-                np.concatenate([b for _, b in v]),
-            )
-            for key, v in parts.items()
-        }
-        self.soc_dims = tuple(d for p in self.programs for d in p.soc_dims)
-
-    def position_cols(self, vehicle: int, nodes: np.ndarray) -> np.ndarray:
-        """Columns (K, 3) of r at ``nodes`` of ``vehicle``."""
-        return self.offsets[vehicle] + 3 * nodes[:, None] + np.arange(3)[None, :]
-
-    def _halfspace_rows(self, h: Halfspaces) -> tuple[sp.csr_matrix, np.ndarray]:
-        n = self.width * len(self.missions)
-        rows, cols, vals = [], [], []
-        k = np.arange(h.size)
-        for v in range(len(self.missions)):
-            mine = h.vehicle == v
-            if np.any(mine):
-                c = self.position_cols(v, h.node[mine])
-                rows.append(np.repeat(k[mine], 3))
-                cols.append(c.ravel())
-                vals.append(-h.normal[mine].ravel())
-            theirs = h.other == v
-            if np.any(theirs):
-                c = self.position_cols(v, h.node[theirs])
-                rows.append(np.repeat(k[theirs], 3))
-                cols.append(c.ravel())
-                vals.append(h.normal[theirs].ravel())
-        if not rows:
-            return sp.csr_matrix((0, n)), np.zeros(0)
-        a = sp.csr_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(h.size, n),
-        )
-        return a, -h.offset
-
-    def _trust_rows(self, refs: list[Trajectory], radius: float):
-        n = self.width * len(self.missions)
-        steps = self.missions[0].steps
-        nodes = np.arange(1, steps)
-        cols = np.concatenate(
-            [self.position_cols(v, nodes).ravel() for v in range(len(refs))]
-        )
-        ref = np.concatenate([r.position[1:-1].ravel() for r in refs])
-        m = len(cols)
-        eye = sp.csr_matrix((np.ones(m), (np.arange(m), cols)), shape=(m, n))
-        return sp.vstack([eye, -eye]), np.concatenate([ref + radius, radius - ref])
-
-    def program(
-        self,
-        keepout: Halfspaces,
-        separation: Halfspaces,
-        refs,
-        radius: float,
-        slack_weight: float,
-    ) -> ConeProgram:
-        """The stacked SOCP with these half-spaces (softened) and trust region.
-
-        Every keep-out interval (a group of up to two rows) has its own slack
-        ``s >= 0`` (``n . r + s >= offset``), charged ``slack_weight`` per
-        metre in the objective, so a subproblem is feasible even when the
-        linearisation leaves no room; the slacks come after the vehicles'
-        variables. One slack per interval makes the slack sum the linear
-        model of the merit's violation (one term per interval).
-        """
-        (az, bz), (an, bn), (asoc, bsoc) = (
-            self.sections[k] for k in ("zero", "nonneg", "soc")
-        )
-        ak, bk = self._halfspace_rows(keepout)
-        asep, bsep = self._halfspace_rows(separation)
-        at, bt = self._trust_rows(refs, radius)
-        rows = Halfspaces.concat([keepout, separation])
-        n_slack = rows.groups
-        per_row = sp.csr_matrix(
-            (-np.ones(rows.size), (np.arange(rows.size), rows.group)),
-            shape=(rows.size, n_slack),
-        )
-
-        def pad(x, slack=None):
-            right = sp.csr_matrix((x.shape[0], n_slack)) if slack is None else slack
-            return sp.hstack([x, right], format="csr")
-
-        blocks = [
-            (pad(az), bz),
-            (pad(an), bn),
-            (pad(ak, per_row[: keepout.size]), bk),
-            (pad(asep, per_row[keepout.size :]), bsep),
-            (pad(at), bt),
-            (
-                pad(sp.csr_matrix((n_slack, az.shape[1])), -sp.identity(n_slack)),
-                np.zeros(n_slack),
-            ),
-            (pad(asoc), bsoc),
-        ]
-        a = sp.vstack([x for x, _ in blocks], format="csc")
-        b = np.concatenate([y for _, y in blocks])
-        starts = np.cumsum([0] + [x.shape[0] for x, _ in blocks])
-        names = ["base_zero", "base_nonneg", "keepout", "separation", "trust_region"]
-        names += ["slack"]
-        cones = [Cone.ZERO] + [Cone.NONNEG] * 5
-        spans = tuple(
-            BlockSpan(nm, cn, int(starts[i]), int(starts[i + 1]), np.zeros(0, int), nm)
-            for i, (nm, cn) in enumerate(zip(names, cones, strict=True))
-        ) + (BlockSpan("base_soc", Cone.SOC, int(starts[6]), int(starts[7]),
-                       np.zeros(0, int), "base_soc", 4),)  # fmt: skip
-        q = np.concatenate([self.q, np.full(n_slack, slack_weight)])
-        return ConeProgram(
-            P=None, q=q, A=a, b=b, n_zero=az.shape[0],
-            n_nonneg=int(starts[6] - starts[1]), soc_dims=self.soc_dims, spans=spans,
-        )  # fmt: skip
-
-    def slack_sum(self, z: np.ndarray) -> float:
-        """Sum of the half-space slacks of a stacked solution, m (0 without rows)."""
-        return float(np.sum(np.maximum(z[self.width * len(self.missions) :], 0.0)))
-
-    def split(self, z: np.ndarray) -> list[tuple[Trajectory, np.ndarray]]:
-        """Each vehicle's (trajectory, sigma) from the stacked solution."""
-        out = []
-        for m, off in zip(self.missions, self.offsets, strict=True):
-            r, u, sigma = Layout(m.steps).split(z[off : off + self.width])
-            v = velocities_from_positions(m, r, u)
-            out.append((Trajectory(r.copy(), v, u.copy()), sigma.copy()))
-        return out
-
-
-def keepout_halfspaces(
+def _checks(
     missions: list[Mission],
-    refs: list[Trajectory],
+    trajs: Sequence[Trajectory],
     fixed: list[Trajectory],
     separation: float,
-    margins: tuple[float, float],
-    reach: float,
-) -> tuple[Halfspaces, Halfspaces]:
-    """The obstacle and separation half-spaces of one SCP iteration."""
-    m0 = missions[0]
-    dt, g = m0.dt, m0.gravity
-    obstacle_margin, separation_margin = margins
-    keep = Halfspaces.concat(
-        [
-            obstacle_rows(
-                i,
-                refs[i],
-                m.obstacles,
-                g,
-                dt,
-                obstacle_margin,
-                reach,
-                (m.room_lower, m.room_upper),
-            )
-            for i, m in enumerate(missions)
-        ]
-    )
-    if not separation:
-        return keep, Halfspaces.empty()
-    d = separation + separation_margin
-    pairs = []
-    starts = [m.start_position for m in missions]
-    for i in range(len(refs)):
-        for j in range(i + 1, len(refs)):
-            tie = starts[i] - starts[j]
-            pairs.append(
-                pair_rows(i, j, refs[i], refs[j], False, d, dt, 2 * reach, tie)
-            )
-        for f in fixed:
-            tie = starts[i] - f.position[0]
-            pairs.append(pair_rows(i, -1, refs[i], f, True, d, dt, reach, tie))
-    return keep, Halfspaces.concat(pairs)
-
-
-def _checks(missions, trajs, fixed, separation):
-    """(worst clearance, resolution, worst separation or inf) in continuous time."""
+) -> tuple[float, float, float]:
+    """(worst clearance, its resolution, worst separation or inf), m, continuous."""
     m0 = missions[0]
     worst, resolution = math.inf, 0.0
     for m, t in zip(missions, trajs, strict=True):
@@ -427,43 +179,12 @@ def _checks(missions, trajs, fixed, separation):
     return worst, resolution, sep
 
 
-def violation(
+def _valid(
     missions: list[Mission],
     trajs: list[Trajectory],
     fixed: list[Trajectory],
     separation: float,
-    margins: tuple[float, float],
-    bulge_from: list[Trajectory] | None = None,
-) -> float:
-    """Keep-out violation of the merit, summed over the intervals, m.
-
-    Per interval and vehicle, ``max(0, obstacle_margin - c)`` with ``c``
-    the chord clearance minus the ZOH bulge (`keepout.chord_clearances`);
-    per interval and pair (the planned vehicles among themselves and
-    against ``fixed``), ``max(0, separation + separation_margin - d)`` with
-    ``d`` the relative chord distance minus the bulge. Both are lower
-    bounds on the continuous-time distances and exactly what the
-    half-spaces linearise, so zero violation passes the continuous-time
-    checks, and an iterate satisfies the half-spaces built about itself.
-    ``bulge_from`` (default ``trajs``) gives the u of the bulges: with the
-    reference, the violation is the one the subproblem's rows model.
-    """
-    m0 = missions[0]
-    bulge = [t.accel for t in (bulge_from or trajs)] + [f.accel for f in fixed]
-    total = 0.0
-    for m, t, u in zip(missions, trajs, bulge, strict=False):
-        c = chord_clearances(t, m.obstacles, m0.gravity, m0.dt, u)
-        total += float(np.sum(np.maximum(0.0, margins[0] - c)))
-    if not separation:
-        return total
-    everyone = list(trajs) + list(fixed)
-    n = len(trajs)
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, len(everyone))]
-    dist = pair_chord_distances(everyone, pairs, m0.dt, bulge)
-    return total + float(np.sum(np.maximum(0.0, separation + margins[1] - dist)))
-
-
-def _valid(missions, trajs, fixed, separation) -> bool:
+) -> bool:
     """The trajectories pass the continuous-time checks (clearance, separation)."""
     worst, _, sep = _checks(missions, trajs, fixed, separation)
     return worst >= 0.0 and (not separation or sep >= separation)
@@ -472,6 +193,7 @@ def _valid(missions, trajs, fixed, separation) -> bool:
 def _infeasible(
     missions: list[Mission], iteration: int, radius: float
 ) -> InfeasibleMission:
+    """The error of a subproblem infeasible at the trust ``radius``, m."""
     names = ", ".join(f"'{m.name}'" for m in missions)
     return InfeasibleMission(
         Diagnosis(
@@ -516,9 +238,43 @@ def _trust_update(rho: float, radius: float, s: ScpSettings) -> tuple[bool, floa
     return True, radius
 
 
+@dataclass
+class _Tally:
+    """What an SCP spent and saw: solves, times (s), each iterate's gap and fuel."""
+
+    solves: int
+    build_s: float = 0.0
+    solve_s: float = 0.0
+    gaps: list[float] = field(default_factory=list)
+    fuels: list[float] = field(default_factory=list)
+
+
+def _subproblem(
+    stack: StackedProgram,
+    base: list[Trajectory],
+    fixed: list[Trajectory],
+    separation: float,
+    margins: tuple[float, float],
+    radius: float,
+    s: ScpSettings,
+    tally: _Tally,
+) -> ConeSolution:
+    """Build and solve the subproblem about ``base`` within ``radius``, m."""
+    t0 = time.perf_counter()
+    keep, sep = keepout_halfspaces(
+        stack.missions, base, fixed, separation, margins, radius * math.sqrt(3)
+    )
+    program = stack.program(keep, sep, base, radius, s.slack_weight)
+    tally.build_s += time.perf_counter() - t0
+    sol = _SOCP.solve(program, DEFAULT_SETTINGS, None)
+    tally.solves += 1
+    tally.solve_s += sol.solve_s
+    return sol
+
+
 def run_scp(
     missions: list[Mission],
-    fixed: list[Trajectory] = (),
+    fixed: Sequence[Trajectory] = (),
     separation: float = 0.0,
     s: ScpSettings = ScpSettings(),
     side: float = 1.0,
@@ -545,34 +301,25 @@ def run_scp(
     """
     fixed = list(fixed)
     refs, solves = initial_guesses(missions, fixed, separation, s.nudge, side)
-    stack = _Stack(missions)
+    stack = StackedProgram(missions)
     margins = (s.obstacle_margin_m, s.separation_margin_m)
     radius = s.trust_radius_m
-    gaps, fuels = [], []
-    build_s = solve_s = 0.0
+    tally = _Tally(solves)
     ref: _Iterate | None = None
     best: _Iterate | None = None
     converged, it = False, 0
     while it < s.max_iterations and radius >= s.min_trust_radius_m:
         it += 1
-        t0 = time.perf_counter()
         base = refs if ref is None else ref.trajs
-        keep, sep = keepout_halfspaces(
-            missions, base, fixed, separation, margins, radius * math.sqrt(3)
-        )
-        program = stack.program(keep, sep, base, radius, s.slack_weight)
-        build_s += time.perf_counter() - t0
-        sol = solve_clarabel(program)
-        solves += 1
-        solve_s += sol.solve_s
+        sol = _subproblem(stack, base, fixed, separation, margins, radius, s, tally)
         if not sol.status.feasible:
             if radius >= s.max_trust_radius_m:
                 raise _infeasible(missions, it, radius)
             radius = min(2 * radius, s.max_trust_radius_m)
             continue
         cand = _candidate(stack, sol, missions, fixed, separation, margins, s)
-        gaps.append(cand.lossless_gap)
-        fuels.append(cand.fuel)
+        tally.gaps.append(cand.lossless_gap)
+        tally.fuels.append(cand.fuel)
         if ref is not None:
             linear = cand.fuel + s.slack_weight * stack.slack_sum(sol.z)
             predicted = ref.merit - linear
@@ -594,6 +341,18 @@ def run_scp(
     if best is None:
         raise _stuck(missions, it, ref, fixed, separation)
     checked = _checks(missions, best.trajs, fixed, separation)
+    return _result(missions, best, checked, (it, converged), margins, tally)
+
+
+def _result(
+    missions: list[Mission],
+    best: _Iterate,
+    checked: tuple[float, float, float],
+    ended: tuple[int, bool],
+    margins: tuple[float, float],
+    tally: _Tally,
+) -> ScpResult:
+    """The `ScpResult` of the best iterate (``ended``: iterations, converged)."""
     return ScpResult(
         trajectories=tuple(best.trajs),
         sigmas=tuple(best.sigmas),
@@ -601,22 +360,30 @@ def run_scp(
             float(m.dt * np.sum(sg))
             for m, sg in zip(missions, best.sigmas, strict=True)
         ),
-        iterations=it,
-        converged=converged,
-        lossless_gaps=tuple(gaps),
-        fuel_history=tuple(fuels),
+        iterations=ended[0],
+        converged=ended[1],
+        lossless_gaps=tuple(tally.gaps),
+        fuel_history=tuple(tally.fuels),
         worst_clearance_m=checked[0],
         clearance_resolution_m=checked[1],
         min_separation_m=checked[2],
         margin_m=margins[0],
-        solves=solves,
+        solves=tally.solves,
         solver_iterations=best.solver_iterations,
-        build_s=build_s,
-        solve_s=solve_s,
+        build_s=tally.build_s,
+        solve_s=tally.solve_s,
     )
 
 
-def _candidate(stack, sol, missions, fixed, separation, margins, s) -> _Iterate:
+def _candidate(
+    stack: StackedProgram,
+    sol: ConeSolution,
+    missions: list[Mission],
+    fixed: list[Trajectory],
+    separation: float,
+    margins: tuple[float, float],
+    s: ScpSettings,
+) -> _Iterate:
     """The iterate of a subproblem solution, with its true violation and merit."""
     parts = stack.split(sol.z)
     trajs = [p for p, _ in parts]
@@ -627,7 +394,13 @@ def _candidate(stack, sol, missions, fixed, separation, margins, s) -> _Iterate:
                     sol.iterations)  # fmt: skip
 
 
-def _stuck(missions, it, ref, fixed, separation) -> InfeasibleMission:
+def _stuck(
+    missions: list[Mission],
+    it: int,
+    ref: _Iterate | None,
+    fixed: list[Trajectory],
+    separation: float,
+) -> InfeasibleMission:
     """The error of an SCP that ends without an iterate passing the checks."""
     names = ", ".join(f"'{m.name}'" for m in missions)
     if ref is None:
@@ -646,47 +419,11 @@ def _stuck(missions, it, ref, fixed, separation) -> InfeasibleMission:
     )
 
 
-def to_plan(
-    m: Mission, traj: Trajectory, sigma: np.ndarray, r: ScpResult, t0: float
+def plan(
+    mission: Mission,
+    settings: PlannerSettings | None = None,
+    scp: ScpSettings = ScpSettings(),
 ) -> Plan:
-    """The ordinary `Plan` of one vehicle of an SCP result."""
-    t = np.linspace(0.0, m.tf, m.steps + 1)
-    return Plan(
-        t=t,
-        position=traj.position.copy(),
-        velocity=traj.velocity.copy(),
-        accel=traj.accel.copy(),
-        sigma=sigma.copy(),
-        fuel=float(m.dt * np.sum(sigma)),
-        tf=m.tf,
-        status="optimal",
-        lossless_gap=checks.lossless_gap(traj.accel, sigma),
-        intersample=checks.intersample_check(
-            m, t, traj.position, traj.velocity, traj.accel
-        ),
-        stats=ScpStats(
-            backend="clarabel",
-            solver_status="Solved",
-            build_s=r.build_s,
-            solve_s=r.solve_s,
-            iterations=r.solver_iterations,
-            solves=r.solves,
-            total_s=time.perf_counter() - t0,
-            scp_iterations=r.iterations,
-            converged=r.converged,
-            worst_clearance_m=r.worst_clearance_m,
-            clearance_resolution_m=r.clearance_resolution_m,
-            min_separation_m=r.min_separation_m,
-            lossless_gaps=r.lossless_gaps,
-            fuel_history=r.fuel_history,
-            margin_m=r.margin_m,
-        ),
-        gravity=m.gravity.copy(),
-        mission=m.name,
-    )
-
-
-def plan(mission: Mission, settings=None, scp: ScpSettings = ScpSettings()) -> Plan:
     """Plan a mission with obstacles by SCP (`offboard.planning.plan` calls this).
 
     Args:
@@ -698,7 +435,7 @@ def plan(mission: Mission, settings=None, scp: ScpSettings = ScpSettings()) -> P
         InfeasibleMission: see `run_scp`.
         ValueError: a backend other than clarabel.
     """
-    if settings is not None and settings.backend != "clarabel":
+    if settings is not None and settings.backend != REFERENCE:
         raise ValueError(
             f"backend = {settings.backend!r}: missions with obstacles are planned "
             "with the clarabel backend only"

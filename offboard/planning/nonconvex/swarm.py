@@ -25,11 +25,15 @@ import math
 import time
 from dataclasses import dataclass
 
+from offboard.mission.model import Mission
 from offboard.mission.swarm import Swarm
+from offboard.planning.backends import REFERENCE
 from offboard.planning.errors import InfeasibleMission
 from offboard.planning.nonconvex.keepout import Trajectory, min_separation
-from offboard.planning.nonconvex.scp import ScpSettings, run_scp, to_plan, trajectory_of
+from offboard.planning.nonconvex.result import ScpResult, to_plan, trajectory_of
+from offboard.planning.nonconvex.scp import ScpSettings, run_scp
 from offboard.planning.plan import Plan
+from offboard.planning.settings import PlannerSettings
 
 METHODS = ("stacked", "prioritized")
 
@@ -92,7 +96,9 @@ class SwarmPlan:
         }
 
 
-def _plan_one(m, done: list[Trajectory], d: float, scp: ScpSettings):
+def _plan_one(
+    m: Mission, done: list[Trajectory], d: float, scp: ScpSettings
+) -> ScpResult:
     """SCP of one vehicle against the planned ones, its guess nudged right, then left.
 
     A later vehicle's SCP can stall at a local minimum of the violation
@@ -110,7 +116,7 @@ def _plan_one(m, done: list[Trajectory], d: float, scp: ScpSettings):
 
 def plan_swarm(
     swarm: Swarm,
-    settings=None,
+    settings: PlannerSettings | None = None,
     method: str = "stacked",
     scp: ScpSettings | None = None,
 ) -> SwarmPlan:
@@ -129,7 +135,7 @@ def plan_swarm(
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r}: expected one of {', '.join(METHODS)}")
-    if settings is not None and settings.backend != "clarabel":
+    if settings is not None and settings.backend != REFERENCE:
         raise ValueError(
             f"backend = {settings.backend!r}: swarms are planned with clarabel only"
         )
