@@ -23,14 +23,15 @@ from offboard.mission.file import load_mission, shipped_missions
 from offboard.mission.model import Mission, MissionError, TimeMode
 from offboard.mission.swarm_file import is_swarm_file, load_swarm
 from offboard.planning import (
+    METHODS,
     InfeasibleMission,
     Plan,
     PlannerSettings,
+    ScpStats,
     SolverFailed,
     plan,
+    plan_swarm,
 )
-from offboard.planning.nonconvex.scp import ScpStats
-from offboard.planning.nonconvex.swarm import METHODS, plan_swarm
 
 
 def add_plan_parser(sub) -> None:

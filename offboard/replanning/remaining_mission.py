@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.mission.model import Corridor, Mission, TimeMode, Waypoint
-from offboard.planning.formulation import waypoint_node
+from offboard.planning import waypoint_node
 
 MIN_STEPS = 3
 """Fewest ZOH intervals of a remaining mission."""

@@ -43,9 +43,14 @@ import numpy as np
 
 from offboard.errors import InputError
 from offboard.mission.model import Mission
-from offboard.planning import InfeasibleMission, Plan, PlannerSettings, SolverFailed
+from offboard.planning import (
+    ClarabelSettings,
+    InfeasibleMission,
+    Plan,
+    PlannerSettings,
+    SolverFailed,
+)
 from offboard.planning import plan as solve_plan
-from offboard.planning.backends.clarabel_ import ClarabelSettings
 from offboard.replanning.remaining_mission import (
     Remaining,
     remaining_mission,

@@ -49,8 +49,7 @@ from offboard.flight_plan import with_margins
 from offboard.mission.model import MissionError
 from offboard.mission.swarm import Swarm
 from offboard.mission.swarm_file import load_swarm
-from offboard.planning import Plan, PlannerSettings
-from offboard.planning.nonconvex.swarm import plan_swarm
+from offboard.planning import Plan, PlannerSettings, plan_swarm
 from offboard.recording import FlightRecorder, record_swarm
 from offboard.swarm.separation import SwarmPaths, Tracks, separation, swarm_paths
 from offboard.swarm.start_gate import StartGate
