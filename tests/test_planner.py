@@ -13,6 +13,7 @@ import offboard
 from offboard.mission.model import Corridor, Mission, TimeMode, VehicleLimits, Waypoint
 from offboard.model import zoh_matrices
 from offboard.planning.formulation import build_program
+from offboard.planning.min_time import tf_lower_bound
 
 SHIPPED = ["table_4_1", "table_4_2", "table_4_3"]
 TOL = 1e-6
@@ -154,8 +155,6 @@ def test_min_time_is_within_one_percent_of_the_boundary():
 
 def test_min_time_lower_bound_is_below_the_minimum():
     """The physical lower bound never exceeds the minimum feasible tf."""
-    from offboard.planning.min_time import tf_lower_bound
-
     for name in SHIPPED:
         base = offboard.load_mission(name)
         p = offboard.plan(dataclasses.replace(base, time_mode=TimeMode.MIN_TIME))

@@ -1,12 +1,14 @@
 """Joint swarm planning: separation in continuous time, both methods, files."""
 
 import itertools
+import json
 import textwrap
 import tomllib
 
 import numpy as np
 import pytest
 
+from offboard.cli.main import main
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import is_swarm_file, load_swarm, swarm_from_dict
 from offboard.planning import plan
@@ -168,10 +170,6 @@ def test_two_vehicles_with_an_obstacle_swap_around_it():
 
 
 def test_cli_plans_a_swarm_file_as_json(capsys):
-    import json
-
-    from offboard.cli.main import main
-
     assert main(["plan", "swap4", "--json", "--method", "prioritized"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "prioritized" and len(out["vehicles"]) == 4
