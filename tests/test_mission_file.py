@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from offboard.errors import InputError
 from offboard.mission.file import (
     load_mission,
     mission_from_dict,
@@ -13,6 +14,8 @@ from offboard.mission.file import (
     shipped_missions,
 )
 from offboard.mission.model import Mission, MissionError, TimeMode
+from protocol.config_file import InputError as ConfigInputError
+from protocol.config_file import TableReader
 
 SHIPPED = ["table_4_1", "table_4_2", "table_4_3"]
 
@@ -535,3 +538,78 @@ def test_mission_is_frozen():
         m.vehicle.mass = 1.0
     with pytest.raises(dataclasses.FrozenInstanceError):
         m.waypoints[0].time = 1.0
+
+
+def test_non_utf8_file_is_a_mission_error(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(_toml().replace("[room]", "# caf\xe9\n[room]").encode("latin-1"))
+    err = _error(path)
+    assert err.key == "(file)" and err.source == str(path)
+    assert "UTF-8" in err.expected
+
+
+def test_second_waypoint_error_names_its_index(tmp_path):
+    waypoints = (WP, _wp(time='"soon"'))
+    err = _error(_write(tmp_path, _toml(waypoints=waypoints)))
+    assert str(err) == (
+        f"{tmp_path / 'm.toml'}: [[waypoints]][1].time = 'soon': expected a number"
+    )
+
+
+# --- the shared reader (protocol.config_file) ---------------------------------
+
+
+def test_reader_names_keys_as_toml_does():
+    root = TableReader(
+        {"a": {"b": {"c": "x"}}, "w": [{"t": 1}, {"t": "y"}]}, source="f.toml"
+    )
+    with pytest.raises(
+        InputError, match=r"^f.toml: \[a.b\].c = 'x': expected a number$"
+    ):
+        root.table("a").table("b").number("c")
+    with pytest.raises(InputError, match=r"^f.toml: \[\[w\]\]\[1\].t = 'y'"):
+        [t.number("t") for t in root.tables("w")]
+    with pytest.raises(InputError, match=r"^f.toml: \[a\].z = None: expected a value"):
+        root.table("a").value("z")
+    with pytest.raises(InputError, match=r"^f.toml: \[q\] = None: .*required"):
+        root.table("q")
+    with pytest.raises(InputError, match=r"a known key of the top level: a, w$"):
+        TableReader({"a": 1, "typo": 2}).allow("a", "w")
+
+
+@pytest.mark.parametrize(
+    ("value", "kwargs", "expected"),
+    [
+        ("1", {}, "a number"),
+        (True, {}, "a number"),
+        (math.inf, {}, "a finite number"),
+        (0, {"positive": True}, "a number > 0"),
+        (-1, {"low": 0, "unit": "N"}, "a number >= 0 N"),
+        (2.0, {"low": 0, "high": 1}, "a number in [0, 1]"),
+    ],
+)
+def test_reader_number_checks(value, kwargs, expected):
+    with pytest.raises(InputError) as info:
+        TableReader({"k": value}).number("k", **kwargs)
+    assert info.value.expected == expected and info.value.value == value
+
+
+def test_reader_integers_and_vectors():
+    t = TableReader({"n": 0, "v": [1, "free", 3], "w": [1, 2]})
+    assert t.numbers("v", 3, free=math.inf) == (1.0, math.inf, 3.0)
+    with pytest.raises(InputError, match="an integer >= 1"):
+        t.integer("n", low=1)
+    with pytest.raises(InputError, match=r"an integer in \[1, 9\]"):
+        t.integer("n", low=1, high=9)
+    with pytest.raises(InputError, match=r"\[1, 'free', 3\]: expected a list of 3"):
+        t.numbers("v", 3)
+    with pytest.raises(InputError, match='a list of 3 numbers or "free"'):
+        t.numbers("w", 3, free=math.nan)
+    assert t.number("missing", default=math.inf) == math.inf
+
+
+def test_errors_share_one_base_and_argument_order():
+    err = MissionError("[vehicle].mass", -1.0, "> 0 kg").with_source("m.toml")
+    assert isinstance(err, MissionError) and isinstance(err, ConfigInputError)
+    assert InputError is ConfigInputError
+    assert str(err) == "m.toml: [vehicle].mass = -1.0: expected > 0 kg"

@@ -13,13 +13,13 @@ The format (``docs/missions.md`` and the shipped ``offboard/mission/shipped``)::
     [[corridors]]  start, end, lower, upper
     [[obstacles]]  kind = "box", lo, hi  |  kind = "cylinder", center, radius, z
 
-Every error names the file, the key, the value and what was expected.
+Every error names the file, the key, the value and what was expected
+(`protocol.config_file.TableReader` reads the tables).
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -33,19 +33,20 @@ from offboard.mission.model import (
 )
 from offboard.mission.obstacles import Box, Cylinder
 from offboard.shipped import find_file, shipped_names
+from protocol.config_file import TableReader, is_finite_number, read_toml
 
-_KEYS: dict[str, set[str]] = {
-    "": {"name", "description", "vehicle", "time", "room", "start", "final"}
-    | {"waypoints", "corridors", "obstacles"},
-    "vehicle": {"mass", "thrust_min", "thrust_max", "tilt_max_deg", "jerk_max"},
-    "time": {"tf", "steps", "reference_tf"},
-    "room": {"lower", "upper"},
-    "start": {"position", "velocity"},
-    "final": {"position", "velocity"},
-    "waypoints": {"time", "position", "name"},
-    "corridors": {"start", "end", "lower", "upper", "name"},
-    "box": {"kind", "lo", "hi", "name"},
-    "cylinder": {"kind", "center", "radius", "z", "name"},
+_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "vehicle", "time", "room", "start", "final")
+    + ("waypoints", "corridors", "obstacles"),
+    "vehicle": ("mass", "thrust_min", "thrust_max", "tilt_max_deg", "jerk_max"),
+    "time": ("tf", "steps", "reference_tf"),
+    "room": ("lower", "upper"),
+    "start": ("position", "velocity"),
+    "final": ("position", "velocity"),
+    "waypoints": ("time", "position", "name"),
+    "corridors": ("start", "end", "lower", "upper", "name"),
+    "box": ("kind", "lo", "hi", "name"),
+    "cylinder": ("kind", "center", "radius", "z", "name"),
 }
 _REQUIRED_SECTIONS = ("vehicle", "time", "room", "start", "final")
 
@@ -70,27 +71,10 @@ def resolve_mission(name_or_path: str | Path) -> Path:
     )
 
 
-def read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML document at ``path`` (a mission or a swarm file).
-
-    Raises:
-        MissionError: the file cannot be read or is not valid TOML.
-    """
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except OSError as exc:
-        raise MissionError(
-            "(file)", exc.strerror, "a readable file", str(path)
-        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise MissionError("(file)", str(exc), "valid TOML", str(path)) from None
-
-
 def load_mission(path: str | Path) -> Mission:
     """Read and validate a mission file (or a shipped mission by name)."""
     path = resolve_mission(path)
-    doc = read_toml(path)
+    doc = read_toml(path, MissionError)
     try:
         return mission_from_dict(doc, default_name=path.stem)
     except MissionError as exc:
@@ -98,82 +82,102 @@ def load_mission(path: str | Path) -> Mission:
 
 
 def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mission:
-    """Build a `Mission` from parsed TOML, checking keys and types."""
-    _check_keys("", doc)
-    for section in _REQUIRED_SECTIONS:
-        _table(doc, section)
-    tf, mode = _time(doc["time"], timed="waypoints" in doc or "corridors" in doc)
+    """Build a `Mission` from parsed TOML, checking keys and types.
+
+    Errors carry no source; `load_mission` adds the file.
+    """
+    root = TableReader(doc, error=MissionError)
+    root.allow(*_KEYS[""])
+    sections = {name: _section(root, name) for name in _REQUIRED_SECTIONS}
+    room, start, final = sections["room"], sections["start"], sections["final"]
+    tf, mode = _time(sections["time"], timed="waypoints" in doc or "corridors" in doc)
     return Mission(
         name=str(doc.get("name", default_name)),
-        vehicle=_vehicle(doc["vehicle"]),
+        vehicle=_vehicle(sections["vehicle"]),
         tf=tf,
         time_mode=mode,
-        steps=_integer(doc["time"], "[time]", "steps"),
-        room_lower=_vector(doc["room"], "[room]", "lower", free=-math.inf),
-        room_upper=_vector(doc["room"], "[room]", "upper", free=math.inf),
-        start_position=_vector(doc["start"], "[start]", "position"),
-        start_velocity=_vector(doc["start"], "[start]", "velocity"),
-        final_position=_vector(doc["final"], "[final]", "position"),
-        final_velocity=_vector(doc["final"], "[final]", "velocity"),
+        steps=sections["time"].integer("steps"),
+        room_lower=_vector(room, "lower", free=-math.inf),
+        room_upper=_vector(room, "upper", free=math.inf),
+        start_position=_vector(start, "position"),
+        start_velocity=_vector(start, "velocity"),
+        final_position=_vector(final, "position"),
+        final_velocity=_vector(final, "velocity"),
         waypoints=tuple(
-            _waypoint(i, w) for i, w in enumerate(_array(doc, "waypoints"))
+            _waypoint(i, w) for i, w in enumerate(root.tables("waypoints"))
         ),
         corridors=tuple(
-            _corridor(i, c) for i, c in enumerate(_array(doc, "corridors"))
+            _corridor(i, c) for i, c in enumerate(root.tables("corridors"))
         ),
-        obstacles=obstacles_from_list(_array(doc, "obstacles")),
+        obstacles=obstacles_from_tables(root.tables("obstacles")),
     )
 
 
-def obstacles_from_list(tables: list[dict[str, Any]]) -> tuple[Box | Cylinder, ...]:
-    """The ``[[obstacles]]`` tables as shapes, checking keys and values."""
-    return tuple(_obstacle(i, t) for i, t in enumerate(tables))
+def obstacles_from_tables(tables: list[TableReader]) -> tuple[Box | Cylinder, ...]:
+    """The ``[[obstacles]]`` tables as shapes, checking keys and values.
+
+    Args:
+        tables: The readers of ``[[obstacles]]`` (`TableReader.tables`).
+
+    Returns:
+        One box or cylinder per table, in file order.
+    """
+    return tuple(_obstacle(t) for t in tables)
 
 
-def _obstacle(i: int, t: dict[str, Any]) -> Box | Cylinder:
-    where = f"[[obstacles]][{i}]"
-    kind = _required(t, where, "kind")
+def _section(root: TableReader, name: str) -> TableReader:
+    """The required table ``[name]``, its keys checked."""
+    table = root.table(name)
+    table.allow(*_KEYS[name])
+    return table
+
+
+def _obstacle(t: TableReader) -> Box | Cylinder:
+    """One obstacle table: a box (lo, hi) or a vertical cylinder, in m."""
+    kind = t.value("kind")
     if kind not in ("box", "cylinder"):
-        raise MissionError(f"{where}.kind", kind, '"box" or "cylinder"')
-    _check_keys(kind, t, where)
+        t.fail("kind", kind, '"box" or "cylinder"')
+    t.allow(*_KEYS[kind])
     if kind == "box":
-        lo, hi = _vector(t, where, "lo"), _vector(t, where, "hi")
+        lo, hi = _vector(t, "lo"), _vector(t, "hi")
         if not all(a < b for a, b in zip(lo, hi, strict=True)):
-            raise MissionError(f"{where}.hi", hi, f"> lo = {lo} in every component")
+            t.fail("hi", hi, f"> lo = {lo} in every component")
         return Box(lo, hi)
-    center = _required(t, where, "center")
-    if (
-        not isinstance(center, list)
-        or len(center) != 2
-        or not all(_is_finite_number(x) for x in center)
-    ):
-        raise MissionError(f"{where}.center", center, "a list of 2 numbers (x, y)")
-    radius = _number(t, where, "radius")
+    center = t.value("center")
+    if not _is_pair(center):
+        t.fail("center", center, "a list of 2 numbers (x, y)")
+    radius = t.number("radius")
     if radius <= 0:
-        raise MissionError(f"{where}.radius", radius, "a radius > 0 m")
-    z = _required(t, where, "z")
-    if not isinstance(z, list) or len(z) != 2 or not all(map(_is_finite_number, z)):
-        raise MissionError(f"{where}.z", z, "a list of 2 numbers [lo, hi] in m")
+        t.fail("radius", radius, "a radius > 0 m")
+    z = t.value("z")
+    if not _is_pair(z):
+        t.fail("z", z, "a list of 2 numbers [lo, hi] in m")
     if not z[0] < z[1]:
-        raise MissionError(f"{where}.z", z, "lo < hi")
+        t.fail("z", z, "lo < hi")
     return Cylinder(center, radius, float(z[0]), float(z[1]))
 
 
-def _is_finite_number(x: object) -> bool:
-    return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
-
-
-def _vehicle(t: dict[str, Any]) -> VehicleLimits:
-    return VehicleLimits(
-        mass=_number(t, "[vehicle]", "mass"),
-        thrust_min=_number(t, "[vehicle]", "thrust_min"),
-        thrust_max=_number(t, "[vehicle]", "thrust_max"),
-        tilt_max=math.radians(_number(t, "[vehicle]", "tilt_max_deg")),
-        jerk_max=_number(t, "[vehicle]", "jerk_max") if "jerk_max" in t else math.inf,
+def _is_pair(value: object) -> bool:
+    """Whether ``value`` is a list of 2 finite numbers."""
+    return (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(is_finite_number(x) for x in value)
     )
 
 
-def _time(t: dict[str, Any], timed: bool) -> tuple[float, TimeMode]:
+def _vehicle(t: TableReader) -> VehicleLimits:
+    """The ``[vehicle]`` limits (kg, N, deg read as rad, m/s^3)."""
+    return VehicleLimits(
+        mass=t.number("mass"),
+        thrust_min=t.number("thrust_min"),
+        thrust_max=t.number("thrust_max"),
+        tilt_max=math.radians(t.number("tilt_max_deg")),
+        jerk_max=t.number("jerk_max", default=math.inf),
+    )
+
+
+def _time(t: TableReader, timed: bool) -> tuple[float, TimeMode]:
     """The (reference) final time and how the final time is chosen.
 
     With tf = "min" or "min_fuel", waypoint and corridor times are seconds
@@ -183,110 +187,42 @@ def _time(t: dict[str, Any], timed: bool) -> tuple[float, TimeMode]:
     modes = {m.value: m for m in TimeMode if m is not TimeMode.FIXED}
     if isinstance(raw, str):
         if raw not in modes:
-            raise MissionError("[time].tf", raw, 'a time in s, "min" or "min_fuel"')
+            t.fail("tf", raw, 'a time in s, "min" or "min_fuel"')
         if "reference_tf" not in t and not timed:
             return 1.0, modes[raw]  # nothing is timed: any reference will do
-        ref = _number(t, "[time]", "reference_tf")
+        ref = t.number("reference_tf")
         if ref <= 0:
-            raise MissionError("[time].reference_tf", ref, "a time > 0 s")
+            t.fail("reference_tf", ref, "a time > 0 s")
         return ref, modes[raw]
     if "reference_tf" in t:
-        raise MissionError(
-            "[time].reference_tf",
-            t["reference_tf"],
-            'only with tf = "min" or "min_fuel"',
+        t.fail(
+            "reference_tf", t.get("reference_tf"), 'only with tf = "min" or "min_fuel"'
         )
-    return _number(t, "[time]", "tf"), TimeMode.FIXED
+    return t.number("tf"), TimeMode.FIXED
 
 
-def _waypoint(i: int, t: dict[str, Any]) -> Waypoint:
-    where = f"[[waypoints]][{i}]"
-    _check_keys("waypoints", t, where)
+def _waypoint(i: int, t: TableReader) -> Waypoint:
+    """The ``i``-th ``[[waypoints]]`` table (s, m; "free" components NaN)."""
+    t.allow(*_KEYS["waypoints"])
     return Waypoint(
-        time=_number(t, where, "time"),
-        position=_vector(t, where, "position", free=math.nan),
+        time=t.number("time"),
+        position=_vector(t, "position", free=math.nan),
         name=str(t.get("name", f"waypoint[{i}]")),
     )
 
 
-def _corridor(i: int, t: dict[str, Any]) -> Corridor:
-    where = f"[[corridors]][{i}]"
-    _check_keys("corridors", t, where)
+def _corridor(i: int, t: TableReader) -> Corridor:
+    """The ``i``-th ``[[corridors]]`` table (s, m; "free" bounds infinite)."""
+    t.allow(*_KEYS["corridors"])
     return Corridor(
-        start=_number(t, where, "start"),
-        end=_number(t, where, "end"),
-        lower=_vector(t, where, "lower", free=-math.inf),
-        upper=_vector(t, where, "upper", free=math.inf),
+        start=t.number("start"),
+        end=t.number("end"),
+        lower=_vector(t, "lower", free=-math.inf),
+        upper=_vector(t, "upper", free=math.inf),
         name=str(t.get("name", f"corridor[{i}]")),
     )
 
 
-def _table(doc: dict[str, Any], section: str) -> dict[str, Any]:
-    if section not in doc:
-        raise MissionError(f"[{section}]", None, "a section (it is required)")
-    value = doc[section]
-    if not isinstance(value, dict):
-        raise MissionError(f"[{section}]", value, "a table")
-    _check_keys(section, value)
-    return value
-
-
-def _array(doc: dict[str, Any], section: str) -> list[dict[str, Any]]:
-    value = doc.get(section, [])
-    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
-        raise MissionError(f"[[{section}]]", value, "an array of tables")
-    return value
-
-
-def _check_keys(section: str, table: dict[str, Any], label: str = "") -> None:
-    unknown = sorted(set(table) - _KEYS[section])
-    if unknown:
-        where = label or (f"[{section}]" if section else "top level")
-        raise MissionError(
-            f"{where}.{unknown[0]}" if section else unknown[0],
-            table[unknown[0]],
-            f"a known key of {where}: {', '.join(sorted(_KEYS[section]))}",
-        )
-
-
-def _required(t: dict[str, Any], where: str, key: str) -> Any:
-    if key not in t:
-        raise MissionError(f"{where}.{key}", None, "a value (the key is required)")
-    return t[key]
-
-
-def _number(t: dict[str, Any], where: str, key: str) -> float:
-    value = _required(t, where, key)
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise MissionError(f"{where}.{key}", value, "a number")
-    if not math.isfinite(value):
-        raise MissionError(f"{where}.{key}", value, "a finite number")
-    return float(value)
-
-
-def _integer(t: dict[str, Any], where: str, key: str) -> int:
-    value = _required(t, where, key)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise MissionError(f"{where}.{key}", value, "an integer")
-    return value
-
-
-def _vector(
-    t: dict[str, Any], where: str, key: str, free: float | None = None
-) -> list[float]:
-    """Three numbers; "free" is allowed (and becomes ``free``) if given."""
-    value = _required(t, where, key)
-    allowed = 'numbers or "free"' if free is not None else "numbers"
-    if not isinstance(value, list) or len(value) != 3:
-        raise MissionError(f"{where}.{key}", value, f"a list of 3 {allowed}")
-    out = []
-    for x in value:
-        if x == "free" and free is not None:
-            out.append(free)
-        elif isinstance(x, bool) or not isinstance(x, int | float):
-            raise MissionError(f"{where}.{key}", value, f"a list of 3 {allowed}")
-        elif not math.isfinite(x):
-            raise MissionError(f"{where}.{key}", value, f"finite {allowed}")
-        else:
-            out.append(float(x))
-    return out
+def _vector(t: TableReader, key: str, free: float | None = None) -> list[float]:
+    """Three numbers, m or m/s; "free" is allowed (and becomes ``free``) if given."""
+    return list(t.numbers(key, 3, free=free))

@@ -20,30 +20,29 @@ what was expected.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any
 
 from offboard.mission.file import (
     mission_from_dict,
-    obstacles_from_list,
-    read_toml,
+    obstacles_from_tables,
     resolve_mission,
 )
-from offboard.mission.model import MissionError
+from offboard.mission.model import Mission, MissionError
 from offboard.mission.swarm import Swarm
+from protocol.config_file import TableReader, is_finite_number, read_toml
 
-_TOP_KEYS = {"name", "description", "min_separation", "vehicle", "time", "room"}
-_TOP_KEYS |= {"obstacles", "vehicles"}
-_VEHICLE_KEYS = {"name", "start", "start_velocity", "final", "final_velocity"}
-_VEHICLE_KEYS |= {"waypoints"}
+_TOP_KEYS = ("name", "description", "min_separation", "vehicle", "time", "room")
+_TOP_KEYS += ("obstacles", "vehicles")
+_VEHICLE_KEYS = ("name", "start", "start_velocity", "final", "final_velocity")
+_VEHICLE_KEYS += ("waypoints",)
 _OWN_KEYS = {"[start]": "start", "[final]": "final", "[[waypoints]]": "waypoints"}
 
 
 def is_swarm_file(path_or_name: str | Path) -> bool:
     """True when the file (or shipped mission) has a ``[[vehicles]]`` table."""
     try:
-        return "vehicles" in read_toml(resolve_mission(path_or_name))
+        return "vehicles" in read_toml(resolve_mission(path_or_name), MissionError)
     except MissionError:
         return False
 
@@ -51,7 +50,7 @@ def is_swarm_file(path_or_name: str | Path) -> bool:
 def load_swarm(path_or_name: str | Path) -> Swarm:
     """Read and validate a swarm file (or a shipped one by name)."""
     path = resolve_mission(path_or_name)
-    doc = read_toml(path)
+    doc = read_toml(path, MissionError)
     try:
         return swarm_from_dict(doc, default_name=path.stem)
     except MissionError as exc:
@@ -59,34 +58,18 @@ def load_swarm(path_or_name: str | Path) -> Swarm:
 
 
 def swarm_from_dict(doc: dict[str, Any], default_name: str = "swarm") -> Swarm:
-    """Build a `Swarm` from parsed TOML, checking keys and types."""
-    unknown = sorted(set(doc) - _TOP_KEYS)
-    if unknown:
-        raise MissionError(
-            unknown[0], doc[unknown[0]], f"a known key: {', '.join(sorted(_TOP_KEYS))}"
-        )
-    name = str(doc.get("name", default_name))
-    separation = doc.get("min_separation")
-    if (
-        isinstance(separation, bool)
-        or not isinstance(separation, int | float)
-        or not math.isfinite(separation)
-        or separation <= 0
-    ):
-        raise MissionError("min_separation", separation, "a distance > 0 m")
-    vehicles = doc.get("vehicles")
-    if (
-        not isinstance(vehicles, list)
-        or not vehicles
-        or not all(isinstance(v, dict) for v in vehicles)
-    ):
-        raise MissionError("[[vehicles]]", vehicles, "a non-empty array of tables")
-    obstacles = doc.get("obstacles", [])
-    if not isinstance(obstacles, list) or not all(
-        isinstance(o, dict) for o in obstacles
-    ):
-        raise MissionError("[[obstacles]]", obstacles, "an array of tables")
-    shared = obstacles_from_list(obstacles)
+    """Build a `Swarm` from parsed TOML, checking keys and types.
+
+    Errors carry no source; `load_swarm` adds the file.
+    """
+    root = TableReader(doc, error=MissionError)
+    root.allow(*_TOP_KEYS)
+    name = str(root.get("name", default_name))
+    separation = root.get("min_separation")
+    if not is_finite_number(separation) or separation <= 0:
+        root.fail("min_separation", separation, "a distance > 0 m")
+    vehicles = root.tables("vehicles", non_empty=True)
+    shared = obstacles_from_tables(root.tables("obstacles"))
     missions, names = [], []
     for i, v in enumerate(vehicles):
         vname = str(v.get("name", f"vehicle{i + 1}"))
@@ -100,28 +83,31 @@ def swarm_from_dict(doc: dict[str, Any], default_name: str = "swarm") -> Swarm:
     return Swarm(name, tuple(missions), tuple(names), float(separation))
 
 
-def _vehicle_mission(doc: dict[str, Any], i: int, v: dict[str, Any], name: str):
-    where = f"[[vehicles]][{i}]"
-    unknown = sorted(set(v) - _VEHICLE_KEYS)
-    if unknown:
-        raise MissionError(
-            f"{where}.{unknown[0]}",
-            v[unknown[0]],
-            f"a known key of {where}: {', '.join(sorted(_VEHICLE_KEYS))}",
-        )
+def _vehicle_mission(doc: dict[str, Any], i: int, v: TableReader, name: str) -> Mission:
+    """The mission of vehicle ``i``: the shared sections, its own ends and waypoints.
+
+    Errors in its own keys are named ``[[vehicles]][i]...`` (`_own`).
+    """
+    v.allow(*_VEHICLE_KEYS)
     for key in ("start", "final"):
         if key not in v:
-            raise MissionError(f"{where}.{key}", None, "a position [x, y, z] in m")
-    rest = [0.0, 0.0, 0.0]
+            v.fail(key, None, "a position [x, y, z] in m")
+    own, rest = v.data, [0.0, 0.0, 0.0]
     mission_doc = {
         key: doc[key] for key in ("vehicle", "time", "room") if key in doc
     } | {
         "name": name,
-        "start": {"position": v["start"], "velocity": v.get("start_velocity", rest)},
-        "final": {"position": v["final"], "velocity": v.get("final_velocity", rest)},
+        "start": {
+            "position": own["start"],
+            "velocity": own.get("start_velocity", rest),
+        },
+        "final": {
+            "position": own["final"],
+            "velocity": own.get("final_velocity", rest),
+        },
     }
-    if "waypoints" in v:
-        mission_doc["waypoints"] = v["waypoints"]
+    if "waypoints" in own:
+        mission_doc["waypoints"] = own["waypoints"]
     try:
         return mission_from_dict(mission_doc)
     except MissionError as exc:
