@@ -9,17 +9,18 @@ deg/s and motor counts, thrust setpoints and motor commands in integer
 counts (0 ... 65535).
 
 Every error names the file, the key, the value and what was expected, e.g.
-``cf21.toml: [airframe].mass_kg = -1: expected a number > 0``.
+``cf21.toml: [airframe].mass_kg = -1: expected a number > 0``
+(`protocol.config_file` reads and checks the tables).
 """
 
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, NoReturn
+
+from protocol.config_file import InputError, TableReader, read_toml
+from protocol.frames import GRAVITY_M_S2
 
 CONFIGURATIONS = ("plus", "x")
 """Motor layouts: "+" (CF1.0, FW-2014) and "X" (CF2.x)."""
@@ -35,22 +36,14 @@ WATCHDOGS = ("commander-2014", "supervisor")
 """Setpoint-timeout behaviour (FW-2014 commander; FW supervisor since 2023)."""
 
 
-class ProfileError(ValueError):
+class ProfileError(InputError):
     """A profile value is missing, mistyped or out of range.
 
-    Attributes:
-        source: the file (or profile name) the value came from.
-        key: dotted TOML key, e.g. ``[airframe].mass_kg``.
-        value: the offending value (``None`` when missing).
-        expected: what was expected instead.
+    Arguments and attributes as `protocol.config_file.InputError`: ``key``
+    (e.g. ``[airframe].mass_kg``), ``value`` (None when missing),
+    ``expected`` and ``source`` (the file name, or the profile name asked
+    for).
     """
-
-    def __init__(self, source: str, key: str, value: object, expected: str):
-        self.source = source
-        self.key = key
-        self.value = value
-        self.expected = expected
-        super().__init__(f"{source}: {key} = {value!r}: expected {expected}")
 
 
 @dataclass(frozen=True)
@@ -265,8 +258,8 @@ class Profile:
 
     @property
     def weight_n(self) -> float:
-        """Weight m·g, N (g = 9.81 m/s^2)."""
-        return self.airframe.mass_kg * 9.81
+        """Weight m·g, N (g = `protocol.frames.GRAVITY_M_S2`, 9.81 m/s^2)."""
+        return self.airframe.mass_kg * GRAVITY_M_S2
 
 
 def profile_names() -> list[str]:
@@ -287,18 +280,14 @@ def load_profile(name_or_path: str | Path) -> Profile:
         shipped = resources.files("sitl") / "profiles" / f"{path.name}.toml"
         if not shipped.is_file():
             names = ", ".join(profile_names())
-            raise ProfileError(str(name_or_path), "profile", str(name_or_path), names)
+            name = str(name_or_path)
+            raise ProfileError("profile", name, names, source=name)
         path = Path(str(shipped))
-    try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ProfileError(
-            str(path), "file", str(path), f"readable TOML ({exc})"
-        ) from exc
-    return _profile_from_dict(_Reader(path.name, "", data))
+    data = read_toml(path, ProfileError)
+    return _profile_from_dict(TableReader(data, source=path.name, error=ProfileError))
 
 
-def _profile_from_dict(root: _Reader) -> Profile:
+def _profile_from_dict(root: TableReader) -> Profile:
     root.allow(
         "name",
         "description",
@@ -328,7 +317,7 @@ def _profile_from_dict(root: _Reader) -> Profile:
     )
 
 
-def _airframe(t: _Reader) -> Airframe:
+def _airframe(t: TableReader) -> Airframe:
     t.allow(
         "mass_kg",
         "inertia_kg_m2",
@@ -348,7 +337,7 @@ def _airframe(t: _Reader) -> Airframe:
     )
 
 
-def _thrust_map(t: _Reader) -> ThrustMap:
+def _thrust_map(t: TableReader) -> ThrustMap:
     t.allow(
         "time_constant_s",
         "thrust_model",
@@ -376,7 +365,7 @@ def _thrust_map(t: _Reader) -> ThrustMap:
     return ThrustMap(model, command_max, torque, command, per_motor)
 
 
-def _rates(t: _Reader) -> LoopRates:
+def _rates(t: TableReader) -> LoopRates:
     t.allow("main_hz", "attitude_hz", "rate_hz", "supervisor_hz")
     main = t.integer("main_hz", low=1, high=1000)
     if 1000 % main:
@@ -393,7 +382,7 @@ def _rates(t: _Reader) -> LoopRates:
 _LOOPS = ("roll_rate", "pitch_rate", "yaw_rate", "roll_angle", "pitch_angle")
 
 
-def _controller(t: _Reader) -> ControllerParams:
+def _controller(t: TableReader) -> ControllerParams:
     t.allow(
         *_LOOPS,
         "yaw_angle",
@@ -406,8 +395,8 @@ def _controller(t: _Reader) -> ControllerParams:
     gains = {name: _gains(t.table(name)) for name in _LOOPS}
     if yaw_mode == "angle":
         yaw_angle = _gains(t.table("yaw_angle"))
-    elif "yaw_angle" in t.data:
-        t.fail("yaw_angle", t.data["yaw_angle"], 'no yaw angle loop: yaw_mode = "rate"')
+    elif "yaw_angle" in t:
+        t.fail("yaw_angle", t.get("yaw_angle"), 'no yaw angle loop: yaw_mode = "rate"')
     return ControllerParams(
         **gains,
         yaw_angle=yaw_angle if yaw_mode == "angle" else None,
@@ -418,7 +407,7 @@ def _controller(t: _Reader) -> ControllerParams:
     )
 
 
-def _gains(t: _Reader) -> PidGains:
+def _gains(t: TableReader) -> PidGains:
     t.allow("kp", "ki", "kd", "kff", "integral_limit", "output_limit")
     return PidGains(
         kp=t.number("kp", low=0.0),
@@ -430,7 +419,7 @@ def _gains(t: _Reader) -> PidGains:
     )
 
 
-def _commander(t: _Reader) -> CommanderParams:
+def _commander(t: TableReader) -> CommanderParams:
     t.allow(
         "thrust_min",
         "thrust_max",
@@ -454,7 +443,7 @@ def _commander(t: _Reader) -> CommanderParams:
     )
 
 
-def _mixer(t: _Reader) -> MixerParams:
+def _mixer(t: TableReader) -> MixerParams:
     t.allow("kind", "idle_command")
     return MixerParams(
         kind=t.choice("kind", MIXERS),
@@ -462,7 +451,7 @@ def _mixer(t: _Reader) -> MixerParams:
     )
 
 
-def _tumble(t: _Reader) -> TumbleParams:
+def _tumble(t: TableReader) -> TumbleParams:
     t.allow(
         "enabled",
         "tilt_acc_z_g",
@@ -481,110 +470,3 @@ def _tumble(t: _Reader) -> TumbleParams:
         upside_down_time_s=t.number("upside_down_time_s", positive=True),
         free_fall_g=t.number("free_fall_g", positive=True),
     )
-
-
-class _Reader:
-    """Typed access to one TOML table, with errors that name file and key."""
-
-    def __init__(self, source: str, prefix: str, data: dict[str, Any]):
-        self.source = source
-        self.prefix = prefix
-        self.data = data
-
-    def fail(self, key: str, value: object, expected: str) -> NoReturn:
-        """Raise a `ProfileError` for ``key`` of this table."""
-        where = f"[{self.prefix}].{key}" if self.prefix else key
-        raise ProfileError(self.source, where, value, expected)
-
-    def allow(self, *keys: str) -> None:
-        """Fail on any key of this table not in ``keys``."""
-        unknown = sorted(set(self.data) - set(keys))
-        if unknown:
-            self.fail(unknown[0], self.data[unknown[0]], "no such key here")
-
-    def _get(self, key: str, default: object = None) -> Any:
-        if key in self.data:
-            return self.data[key]
-        if default is None:
-            self.fail(key, None, "a value (missing)")
-        return default
-
-    def table(self, key: str) -> _Reader:
-        """The sub-table ``key``."""
-        value = self._get(key)
-        if not isinstance(value, dict):
-            self.fail(key, value, "a table")
-        prefix = f"{self.prefix}.{key}" if self.prefix else key
-        return _Reader(self.source, prefix, value)
-
-    def string(self, key: str) -> str:
-        """A string value."""
-        value = self._get(key)
-        if not isinstance(value, str):
-            self.fail(key, value, "a string")
-        return value
-
-    def choice(self, key: str, options: tuple[str, ...]) -> str:
-        """A string from ``options``."""
-        value = self.string(key)
-        if value not in options:
-            self.fail(key, value, "one of " + ", ".join(repr(o) for o in options))
-        return value
-
-    def boolean(self, key: str) -> bool:
-        """A true/false value."""
-        value = self._get(key)
-        if not isinstance(value, bool):
-            self.fail(key, value, "true or false")
-        return value
-
-    def number(
-        self,
-        key: str,
-        *,
-        low: float | None = None,
-        positive: bool = False,
-        default: float | None = None,
-    ) -> float:
-        """A finite number, optionally >= ``low`` or > 0."""
-        value = self._get(key, default)
-        if not _is_number(value):
-            self.fail(key, value, "a finite number")
-        if positive and value <= 0:
-            self.fail(key, value, "a number > 0")
-        if low is not None and value < low:
-            self.fail(key, value, f"a number >= {low}")
-        return float(value)
-
-    def integer(self, key: str, *, low: int, high: int) -> int:
-        """An integer in [low, high]."""
-        value = self._get(key)
-        if not isinstance(value, int) or isinstance(value, bool):
-            self.fail(key, value, "an integer")
-        if not low <= value <= high:
-            self.fail(key, value, f"an integer in [{low}, {high}]")
-        return value
-
-    def numbers(
-        self,
-        key: str,
-        count: int | None,
-        *,
-        positive: bool = False,
-        increasing: bool = False,
-    ) -> tuple[float, ...]:
-        """A list of finite numbers (of length ``count`` when given)."""
-        value = self._get(key)
-        if not isinstance(value, list) or (count is not None and len(value) != count):
-            self.fail(key, value, f"a list of {count or 'some'} numbers")
-        if not all(_is_number(v) and (v > 0 or not positive) for v in value):
-            self.fail(key, value, "numbers > 0" if positive else "finite numbers")
-        out = tuple(float(v) for v in value)
-        if increasing and any(b <= a for a, b in zip(out, out[1:], strict=False)):
-            self.fail(key, value, "strictly increasing numbers")
-        return out
-
-
-def _is_number(value: object) -> bool:
-    ok = isinstance(value, int | float) and not isinstance(value, bool)
-    return ok and math.isfinite(value)

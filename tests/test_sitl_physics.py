@@ -61,7 +61,7 @@ def test_profile_errors_name_file_key_value_and_expectation(tmp_path):
     with pytest.raises(ProfileError, match=r"bad.toml: \[airframe\].mass_kg = -1.0: "):
         load_profile(bad)
     bad.write_text(text.replace("kp = 250.0", "kp = 250.0\nkq = 1.0", 1))
-    with pytest.raises(ProfileError, match=r"\[controller.roll_rate\].kq .*no such"):
+    with pytest.raises(ProfileError, match=r"\[controller.roll_rate\].kq .*known key"):
         load_profile(bad)
     with pytest.raises(ProfileError, match="cf1-2014, cf21"):
         load_profile("cf3")
