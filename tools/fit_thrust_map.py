@@ -1,7 +1,7 @@
 r"""Fit a thrust map (command as a polynomial of total force) to a CSV table.
 
 Reads (command, total_force_n) pairs
-(``offboard.guidance.thrust_map.read_thrust_table``:
+(``offboard.guidance.thrust_map_fit.read_thrust_table``:
 ``#`` lines are comments, ``# source: ...`` names the source), fits the
 thesis' direction, ``u = c_n F^n + ... + c_0`` (eq. 3.11), by least squares
 (``numpy.polynomial``) for degrees 1 and 2 (and ``--degree`` if other),
@@ -42,14 +42,12 @@ from pathlib import Path
 
 import numpy as np
 
-from offboard.guidance.thrust_map import (
+from offboard.guidance.thrust_map import ThrustMap, ThrustMapError, load_thrust_map
+from offboard.guidance.thrust_map_fit import (
     PolynomialFit,
-    ThrustMap,
-    ThrustMapError,
     ThrustTable,
     fit_command_polynomial,
     fit_thrust_map,
-    load_thrust_map,
     read_thrust_table,
 )
 from protocol.thrust import LEGACY_THRUST_FULL

@@ -7,9 +7,11 @@ thrust ``F`` of the vehicle (N, all four motors at the same ``u``)::
     u(F) = c_n F^n + ... + c_1 F + c_0      (coefficients highest power first)
 
 fitted by least squares to measured (command, total force) pairs
-(``tools/fit_thrust_map.py``). The shipped maps are in
-``offboard/guidance/thrust_maps/``: ``cf1-2014`` (thesis Table 3.1, degree 2) and
-``cf21`` (Förster's CF2.0 per-motor quadratic, times 4, degree 4).
+(``tools/fit_thrust_map.py``, with `offboard.guidance.thrust_map_fit`).
+The shipped maps are in ``offboard/guidance/thrust_maps/``: ``cf1-2014``
+(thesis Table 3.1, degree 2) and ``cf21`` (Förster's CF2.0 per-motor
+quadratic, times 4, degree 4). This module is what the guidance loop uses:
+the map, its loader and the shipped maps by name.
 
 **Rules outside the fitted data** (``[force_min_n, force_max_n]``, the
 range of the data the map was fitted to; `ThrustMap.command_from_force`):
@@ -47,7 +49,6 @@ Every error names the file, the key, the value and what was expected, e.g.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,16 +59,15 @@ from numpy.polynomial import Polynomial
 
 from offboard.errors import InputError
 from offboard.shipped import find_file, shipped_names
-from protocol.thrust import LEGACY_THRUST_FULL, LEGACY_THRUST_WIRE_MAX
+from protocol.config_file import TableReader, read_toml
+from protocol.thrust import LEGACY_THRUST_FULL
 
-_KEYS: dict[str, set[str]] = {
-    "": {"profile", "source", "degree", "coefficients", "r_squared"}
-    | {"force_n", "command"},
-    "force_n": {"min", "max"},
-    "command": {"min_flying", "max"},
+_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("profile", "source", "degree", "coefficients", "r_squared")
+    + ("force_n", "command"),
+    "force_n": ("min", "max"),
+    "command": ("min_flying", "max"),
 }
-_HEADER = ("command", "total_force_n")
-"""The optional CSV header row."""
 
 
 class ThrustMapError(InputError):
@@ -242,150 +242,6 @@ class ThrustMap:
         return self._poly(end) + self._slope(end) * (force_n - end)
 
 
-@dataclass(frozen=True)
-class ThrustTable:
-    """Measured (command, total force) pairs, from a CSV file.
-
-    Attributes:
-        commands: legacy thrust commands, counts, increasing.
-        forces_n: total thrust at each command, N, increasing.
-        source: the text of the file's ``# source:`` lines (else its name).
-        path: the file read.
-    """
-
-    commands: tuple[float, ...]
-    forces_n: tuple[float, ...]
-    source: str
-    path: str
-
-
-@dataclass(frozen=True)
-class PolynomialFit:
-    """A least-squares fit of command as a polynomial of force.
-
-    Attributes:
-        coefficients: ``u(F)``, highest power first (F in N, u in counts).
-        r_squared: ``1 - SS_res / SS_tot`` of u.
-        max_residual: largest ``|u - u(F)|`` over the data, counts.
-    """
-
-    coefficients: tuple[float, ...]
-    r_squared: float
-    max_residual: float
-
-
-def read_thrust_table(path: str | Path) -> ThrustTable:
-    """Read a (command, total_force_n) CSV file.
-
-    Lines starting with ``#`` are comments (``# source: ...`` lines give the
-    source); an optional ``command,total_force_n`` header row may come
-    first. Rows must increase in both command and force.
-
-    Args:
-        path: The CSV file.
-
-    Returns:
-        The table.
-
-    Raises:
-        ThrustMapError: Naming the file, line and value, if a row is bad or
-            there are fewer than 3 rows.
-    """
-    path = str(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            lines = f.read().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ThrustMapError(
-            "(file)", str(exc), "a readable UTF-8 file", path
-        ) from None
-    rows: list[tuple[float, float]] = []
-    sources: list[str] = []
-    for number, line in enumerate(lines, start=1):
-        text = line.strip()
-        if text.startswith("#"):
-            if text[1:].strip().lower().startswith("source:"):
-                sources.append(text[1:].strip()[len("source:") :].strip())
-            continue
-        fields = tuple(field.strip() for field in text.split(","))
-        if not text or (not rows and fields == _HEADER):
-            continue
-        try:
-            rows.append(_row(fields, rows[-1] if rows else None))
-        except ThrustMapError as exc:
-            raise exc.with_source(f"{path}:{number}") from None
-    if len(rows) < 3:
-        raise ThrustMapError("(rows)", len(rows), "at least 3 data rows", path)
-    commands, forces = zip(*rows, strict=True)
-    return ThrustTable(commands, forces, " ".join(sources) or Path(path).name, path)
-
-
-def fit_command_polynomial(
-    forces_n: Sequence[float], commands: Sequence[float], degree: int
-) -> PolynomialFit:
-    """Least-squares fit of command as a polynomial of force (thesis eq. 3.11).
-
-    Args:
-        forces_n: Total forces, N.
-        commands: Commands at those forces, counts.
-        degree: Polynomial degree, >= 1 and < the number of points.
-
-    Returns:
-        The fit (``numpy.polynomial.Polynomial.fit``, in the unscaled F).
-
-    Raises:
-        ValueError: If the degree is not in [1, number of points - 1].
-    """
-    f, u = np.asarray(forces_n, float), np.asarray(commands, float)
-    if not 1 <= degree < len(f):
-        raise ValueError(f"degree {degree}: expected 1 ... {len(f) - 1}")
-    poly = Polynomial.fit(f, u, degree).convert()
-    coefficients = np.zeros(degree + 1)
-    coefficients[: len(poly.coef)] = poly.coef
-    residual = u - poly(f)
-    r_squared = 1.0 - float(residual @ residual) / float(((u - u.mean()) ** 2).sum())
-    return PolynomialFit(
-        tuple(float(c) for c in coefficients[::-1]),
-        r_squared,
-        float(np.abs(residual).max()),
-    )
-
-
-def fit_thrust_map(
-    table: ThrustTable,
-    degree: int,
-    profile: str,
-    command_min_flying: int,
-    command_max: int = LEGACY_THRUST_FULL,
-) -> ThrustMap:
-    """Fit a thrust map of the given degree to a table.
-
-    Args:
-        table: The measured pairs.
-        degree: Polynomial degree of u(F).
-        profile: Vehicle profile name.
-        command_min_flying: Lowest command that keeps the motors running.
-        command_max: Command cap, counts.
-
-    Returns:
-        The map, valid over the table's force range.
-
-    Raises:
-        ThrustMapError: If the fit is not increasing over the range.
-    """
-    fit = fit_command_polynomial(table.forces_n, table.commands, degree)
-    return ThrustMap(
-        profile=profile,
-        source=table.source,
-        coefficients=fit.coefficients,
-        force_min_n=min(table.forces_n),
-        force_max_n=max(table.forces_n),
-        command_min_flying=command_min_flying,
-        command_max=command_max,
-        r_squared=fit.r_squared,
-    )
-
-
 def thrust_map_names() -> list[str]:
     """Names of the thrust maps that ship with the package."""
     return shipped_names("guidance/thrust_maps")
@@ -426,16 +282,9 @@ def load_thrust_map(name_or_path: str | Path) -> ThrustMap:
         ThrustMapError: Naming the file, key, value and expectation.
     """
     path = resolve_thrust_map(name_or_path)
+    doc = read_toml(path, ThrustMapError)
     try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
         return thrust_map_from_dict(doc)
-    except OSError as exc:
-        raise ThrustMapError(
-            "(file)", exc.strerror, "a readable file", str(path)
-        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ThrustMapError("(file)", str(exc), "valid TOML", str(path)) from None
     except ThrustMapError as exc:
         raise exc.with_source(str(path)) from None
 
@@ -450,120 +299,37 @@ def thrust_map_from_dict(doc: dict[str, Any]) -> ThrustMap:
         The map.
 
     Raises:
-        ThrustMapError: Naming the key, value and expectation.
+        ThrustMapError: Naming the key, value and expectation (no source;
+            `load_thrust_map` adds the file).
     """
-    _check_keys(doc, "")
-    force, command = _section(doc, "force_n"), _section(doc, "command")
-    degree = _integer(doc, "", "degree", 1)
-    coefficients = _required(doc, "", "coefficients")
+    root = TableReader(doc, error=ThrustMapError)
+    root.allow(*_KEYS[""])
+    force, command = _section(root, "force_n"), _section(root, "command")
+    degree = root.integer("degree", low=1)
+    coefficients = root.value("coefficients")
     if not isinstance(coefficients, list) or len(coefficients) != degree + 1:
-        raise ThrustMapError(
+        root.fail(
             "coefficients", coefficients, f"a list of degree + 1 = {degree + 1} numbers"
         )
-    r_squared = _number(doc, "", "r_squared")
-    if not 0.0 <= r_squared <= 1.0:
-        raise ThrustMapError("r_squared", r_squared, "a number in [0, 1]")
-    force_min = _number(force, "[force_n]", "min")
-    if force_min < 0.0:
-        raise ThrustMapError("[force_n].min", force_min, "a number >= 0 N")
+    r_squared = root.number("r_squared", low=0, high=1)
+    force_min = force.number("min", low=0, unit="N")
     return ThrustMap(
-        profile=_string(doc, "profile"),
-        source=_string(doc, "source"),
-        coefficients=tuple(
-            _number({"coefficients": c}, "", "coefficients") for c in coefficients
-        ),
+        profile=root.string("profile", non_empty=True),
+        source=root.string("source", non_empty=True),
+        coefficients=root.numbers("coefficients", degree + 1),
         force_min_n=force_min,
-        force_max_n=_number(force, "[force_n]", "max"),
-        command_min_flying=_integer(command, "[command]", "min_flying", 1),
-        command_max=_integer(command, "[command]", "max", 1),
+        force_max_n=force.number("max"),
+        command_min_flying=command.integer("min_flying", low=1),
+        command_max=command.integer("max", low=1),
         r_squared=r_squared,
     )
 
 
-def _row(
-    fields: tuple[str, ...], previous: tuple[float, float] | None
-) -> tuple[float, float]:
-    """One CSV data row, checked against the row before it."""
-    if len(fields) != 2:
-        raise ThrustMapError(
-            "row", ",".join(fields), "2 comma-separated numbers: command, total_force_n"
-        )
-    command = _csv_number(fields[0], "command", "counts")
-    force = _csv_number(fields[1], "total_force_n", "N")
-    if not 0.0 <= command <= LEGACY_THRUST_WIRE_MAX:
-        raise ThrustMapError(
-            "command", fields[0], f"a command in [0, {LEGACY_THRUST_WIRE_MAX}] counts"
-        )
-    if force < 0.0:
-        raise ThrustMapError("total_force_n", fields[1], "a force >= 0 N")
-    if previous is not None and command <= previous[0]:
-        raise ThrustMapError(
-            "command", fields[0], f"more than the previous row's {previous[0]:g}"
-        )
-    if previous is not None and force <= previous[1]:
-        raise ThrustMapError(
-            "total_force_n", fields[1], f"more than the previous row's {previous[1]:g}"
-        )
-    return command, force
-
-
-def _csv_number(text: str, key: str, unit: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ThrustMapError(key, text, f"a number ({unit})") from None
-    if not math.isfinite(value):
-        raise ThrustMapError(key, text, f"a finite number ({unit})")
-    return value
-
-
-def _check_keys(table: dict[str, Any], section: str) -> None:
-    unknown = sorted(set(table) - _KEYS[section])
-    if unknown:
-        where = f"[{section}]." if section else ""
-        known = ", ".join(sorted(_KEYS[section]))
-        raise ThrustMapError(
-            f"{where}{unknown[0]}", table[unknown[0]], f"one of the keys {known}"
-        )
-
-
-def _section(doc: dict[str, Any], name: str) -> dict[str, Any]:
-    table = _required(doc, "", name)
-    if not isinstance(table, dict):
-        raise ThrustMapError(f"[{name}]", table, "a table")
-    _check_keys(table, name)
+def _section(root: TableReader, name: str) -> TableReader:
+    """The required table ``[name]``, its keys checked."""
+    table = root.table(name)
+    table.allow(*_KEYS[name])
     return table
-
-
-def _required(t: dict[str, Any], where: str, key: str) -> Any:
-    if key not in t:
-        raise ThrustMapError(f"{where}.{key}" if where else key, None, "a value")
-    return t[key]
-
-
-def _number(t: dict[str, Any], where: str, key: str) -> float:
-    value = _required(t, where, key)
-    name = f"{where}.{key}" if where else key
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ThrustMapError(name, value, "a number")
-    if not math.isfinite(value):
-        raise ThrustMapError(name, value, "a finite number")
-    return float(value)
-
-
-def _integer(t: dict[str, Any], where: str, key: str, minimum: int) -> int:
-    value = _required(t, where, key)
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        name = f"{where}.{key}" if where else key
-        raise ThrustMapError(name, value, f"an integer >= {minimum}")
-    return value
-
-
-def _string(t: dict[str, Any], key: str) -> str:
-    value = _required(t, "", key)
-    if not isinstance(value, str) or not value.strip():
-        raise ThrustMapError(key, value, "a non-empty string")
-    return value
 
 
 def _not_nan(x: float, name: str) -> float:
