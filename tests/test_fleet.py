@@ -7,6 +7,7 @@ import time
 
 import pytest
 from processes import stop
+from sitl_harness import GCS_COMPID, GCS_SYSID
 
 from protocol.codec import Codec, Received
 from protocol.enums import MavCmd, MavComponent, MavResult
@@ -20,7 +21,7 @@ from sitl.physics.mocap import MocapConfig
 
 pytestmark = pytest.mark.timeout(60)
 ARM = MavCmd.COMPONENT_ARM_DISARM
-GCS = Codec(245, 190)
+GCS = Codec(GCS_SYSID, GCS_COMPID)
 
 
 def _arm(target: int) -> CommandLong:

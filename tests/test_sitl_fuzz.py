@@ -15,12 +15,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
-from sitl_harness import running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
 
 from protocol.codec import Codec
 from protocol.enums import (
     TYPE_MASK_ATTITUDE,
     MavCmd,
+    MavComponent,
     MavMessageId,
     MavParamType,
     MavResult,
@@ -50,8 +51,9 @@ STATE_CHANGING_IDS = {
     MavMessageId.COMMAND_LONG,
     MavMessageId.SET_ATTITUDE_TARGET,
 }
-GCS = Codec(245, 190)
-SPOOF = Codec(1, 1)  # claims to be the vehicle itself
+AUTOPILOT = MavComponent.AUTOPILOT
+GCS = Codec(GCS_SYSID, GCS_COMPID)
+SPOOF = Codec(1, AUTOPILOT)  # claims to be the vehicle itself
 
 pytestmark = pytest.mark.timeout(60)
 NAN, INF = float("nan"), float("inf")
@@ -61,9 +63,9 @@ non_finite = st.sampled_from([NAN, INF, -INF])
 def frame(msg_id: int, payload: bytes, v1: bool = False, crc_ok: bool = True) -> bytes:
     """A MAVLink frame from 245/190 with any payload and (by default) a good CRC."""
     if v1:
-        header = bytes([0xFE, len(payload), 0, 245, 190, msg_id])
+        header = bytes([0xFE, len(payload), 0, GCS_SYSID, GCS_COMPID, msg_id])
     else:
-        header = bytes([0xFD, len(payload), 0, 0, 0, 245, 190])
+        header = bytes([0xFD, len(payload), 0, 0, 0, GCS_SYSID, GCS_COMPID])
         header += msg_id.to_bytes(3, "little")
     crc = mavlink2.x25crc(header[1:] + payload)
     extra = (
@@ -78,7 +80,9 @@ def encode(msg, codec: Codec = GCS) -> bytes:
 
 
 def command(cmd: int, **params: float) -> CommandLong:
-    return CommandLong(target_system=1, target_component=1, command=cmd, **params)
+    return CommandLong(
+        target_system=1, target_component=AUTOPILOT, command=cmd, **params
+    )
 
 
 harmless_ids = st.sampled_from(
@@ -92,7 +96,7 @@ bad_byte = st.one_of(non_finite, st.floats(255.5, 1e30), st.floats(-1e30, -0.5))
 valid_frames = st.sampled_from([
     encode(Ping(time_usec=1, seq=1, target_system=0, target_component=0)),
     encode(command(ARM, param1=1.0)),
-    encode(ParamRequestList(target_system=1, target_component=1)),
+    encode(ParamRequestList(target_system=1, target_component=AUTOPILOT)),
 ])  # fmt: skip
 
 
@@ -116,9 +120,9 @@ def bad_setpoint(draw) -> bytes:
     thrust = draw(
         st.one_of(non_finite, st.floats(1.001, 1e30), st.floats(-1e30, -1e-6))
     )
-    msg = SetAttitudeTarget(time_boot_ms=0, target_system=1, target_component=1,
-                            type_mask=TYPE_MASK_ATTITUDE, q_ned_frd=q,
-                            thrust=thrust)  # fmt: skip
+    msg = SetAttitudeTarget(time_boot_ms=0, target_system=1,
+                            target_component=AUTOPILOT, type_mask=TYPE_MASK_ATTITUDE,
+                            q_ned_frd=q, thrust=thrust)  # fmt: skip
     return encode(msg)
 
 
@@ -143,15 +147,17 @@ def bad_command(draw) -> bytes:
 @st.composite
 def bad_param(draw) -> bytes:
     name = draw(st.sampled_from(["COM_OF_LOSS_T", "COM_DISARM_LAND", "CF_MASS"]))
-    return encode(ParamSet(target_system=1, target_component=1, param_id=name,
-                           param_value=draw(non_finite),
+    return encode(ParamSet(target_system=1, target_component=AUTOPILOT,
+                           param_id=name, param_value=draw(non_finite),
                            param_type=MavParamType.REAL32))  # fmt: skip
 
 
 @st.composite
 def misaddressed(draw) -> bytes:
     target = draw(st.integers(2, 255))
-    msg = CommandLong(target_system=target, target_component=1, command=ARM, param1=1)
+    msg = CommandLong(
+        target_system=target, target_component=AUTOPILOT, command=ARM, param1=1
+    )
     return encode(msg)
 
 
@@ -180,7 +186,7 @@ def vehicle_state(c) -> tuple:
     """(armed, mode, position) from fresh telemetry, and the parameter table."""
     hb = c.wait_for(Heartbeat, timeout=3.0).message
     lpn = c.wait_for(LocalPositionNed).message
-    c.send(ParamRequestList(target_system=1, target_component=1))
+    c.send(ParamRequestList(target_system=1, target_component=AUTOPILOT))
     first = c.wait_for(ParamValue).message
     params = {first.param_id: first.param_value}
     while len(params) < first.param_count:

@@ -6,7 +6,7 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from sitl_harness import running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
 
 from protocol.codec import Codec
 from protocol.enums import (
@@ -50,6 +50,7 @@ SET_INTERVAL, REQUEST_MESSAGE = MavCmd.SET_MESSAGE_INTERVAL, MavCmd.REQUEST_MESS
 OFFBOARD = (BaseMode.CUSTOM_MODE_ENABLED, Px4MainMode.OFFBOARD)
 """DO_SET_MODE param1, param2 of PX4's OFFBOARD."""
 ACCEPTED = MavResult.ACCEPTED
+AUTOPILOT = MavComponent.AUTOPILOT
 ATTITUDE = TYPE_MASK_ATTITUDE
 """Attitude + thrust, body rates ignored."""
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -57,7 +58,7 @@ LEVEL = (1.0, 0.0, 0.0, 0.0)
 
 def setpoint(thrust=0.3, q=LEVEL, mask=ATTITUDE, target=1) -> SetAttitudeTarget:
     return SetAttitudeTarget(
-        time_boot_ms=0, target_system=target, target_component=1,
+        time_boot_ms=0, target_system=target, target_component=AUTOPILOT,
         type_mask=mask, q_ned_frd=q, thrust=thrust,
     )  # fmt: skip
 
@@ -69,7 +70,7 @@ def test_heartbeat_identity_and_streams():
     beats = [r for r in got if isinstance(r.message, Heartbeat)]
     assert 2 <= len(beats) <= 3
     hb = beats[0].message
-    assert (beats[0].src_system, beats[0].src_component) == (1, 1)
+    assert (beats[0].src_system, beats[0].src_component) == (1, AUTOPILOT)
     assert (hb.type, hb.autopilot) == (MavType.QUADROTOR, MavAutopilot.PX4)
     assert hb.base_mode & BaseMode.CUSTOM_MODE_ENABLED
     assert not hb.base_mode & BaseMode.SAFETY_ARMED
@@ -93,7 +94,7 @@ def test_commands_are_acked_to_the_requester():
     with running_sitl() as c:
         ack = c.command(ARM, 1.0)
         assert ack.result == ACCEPTED
-        assert (ack.target_system, ack.target_component) == (245, 190)
+        assert (ack.target_system, ack.target_component) == (GCS_SYSID, GCS_COMPID)
         c.wait_for(Heartbeat, lambda r: r.message.base_mode & BaseMode.SAFETY_ARMED)
         assert c.command(ARM, 0.0).result == ACCEPTED
         assert c.command(31000).result == MavResult.UNSUPPORTED  # WAYPOINT_USER_1
@@ -180,7 +181,7 @@ def test_ping_timesync_params_missions_and_ftp():
         c.send(Timesync(tc1=0, ts1=555))
         ts = c.wait_for(Timesync, lambda r: r.message.ts1 == 555).message
         assert ts.tc1 > 0
-        c.send(ParamRequestList(target_system=1, target_component=1))
+        c.send(ParamRequestList(target_system=1, target_component=AUTOPILOT))
         first = c.wait_for(ParamValue).message
         values = [first] + [
             r.message for r in c.pump(0.5) if isinstance(r.message, ParamValue)
@@ -189,18 +190,20 @@ def test_ping_timesync_params_missions_and_ftp():
         assert {"RATE_ROLL_KP", "ATT_ROLL_KP", "CF_MASS", "COM_OF_LOSS_T"} <= {
             v.param_id for v in values
         }
-        c.send(ParamSet(target_system=1, target_component=1, param_id="COM_OF_LOSS_T",
-                        param_value=0.3, param_type=MavParamType.REAL32))  # fmt: skip
+        c.send(ParamSet(target_system=1, target_component=AUTOPILOT,
+                        param_id="COM_OF_LOSS_T", param_value=0.3,
+                        param_type=MavParamType.REAL32))  # fmt: skip
         echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "COM_OF_LOSS_T")
         assert echo.message.param_value == pytest.approx(0.3)
-        c.send(ParamSet(target_system=1, target_component=1, param_id="CF_MASS",
-                        param_value=1.0, param_type=MavParamType.REAL32))  # fmt: skip
+        c.send(ParamSet(target_system=1, target_component=AUTOPILOT,
+                        param_id="CF_MASS", param_value=1.0,
+                        param_type=MavParamType.REAL32))  # fmt: skip
         echo = c.wait_for(ParamValue, lambda r: r.message.param_id == "CF_MASS")
         assert echo.message.param_value == pytest.approx(0.029)
-        c.send(MissionRequestList(target_system=1, target_component=1))
+        c.send(MissionRequestList(target_system=1, target_component=AUTOPILOT))
         assert c.wait_for(MissionCount).message.count == 0
         request = struct.pack("<HBBBBBBI", 4, 0, 4, 0, 0, 0, 0, 0).ljust(251, b"\0")
-        c.send(FileTransferProtocol(target_system=1, target_component=1,
+        c.send(FileTransferProtocol(target_system=1, target_component=AUTOPILOT,
                                     payload=request))  # fmt: skip
         nak = c.wait_for(FileTransferProtocol).message.payload
         seq, _, opcode, size, req_opcode = struct.unpack_from("<HBBBB", nak)
@@ -261,9 +264,12 @@ def test_signed_vehicle_refuses_unsigned_commands(tmp_path):
     key_file = tmp_path / "key.hex"
     key = write_signing_key(key_file)
     with running_sitl("--signing-key", str(key_file)) as c:
-        c.send(CommandLong(target_system=1, target_component=1, command=ARM, param1=1))
+        arm = CommandLong(
+            target_system=1, target_component=AUTOPILOT, command=ARM, param1=1
+        )
+        c.send(arm)
         got = c.pump(0.5)
         assert got and not [r for r in got if isinstance(r.message, CommandAck)]
         assert all(r.raw[2] & 0x01 for r in got)  # its frames carry signatures
-        c.link.codec = Codec(245, 190, SigningConfig(key=key))
+        c.link.codec = Codec(GCS_SYSID, GCS_COMPID, SigningConfig(key=key))
         assert c.command(ARM, 1.0).result == ACCEPTED
