@@ -26,7 +26,8 @@ Attitudes: ``q_world_flu`` rotates body-FLU vectors into world vectors and
 roll_ned = roll_world, pitch_ned = −pitch_world, yaw_ned = π/2 − yaw_world:
 a vehicle facing East (world yaw 0) has NED yaw +π/2; nose up is a negative
 rotation about FLU +y but positive NED pitch; right side down is positive
-roll in both.
+roll in both. Yaws are wrapped to (−π, π] by `wrap_pi`, defined in
+`protocol.quaternion` and importable from here too.
 """
 
 from __future__ import annotations
@@ -36,7 +37,25 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from protocol.quaternion import q_conjugate, q_multiply
+from protocol.quaternion import q_conjugate, q_multiply, wrap_pi
+
+__all__ = [
+    "GRAVITY_M_S2",
+    "GRAVITY_WORLD",
+    "Q_FLU_FROM_FRD",
+    "Q_NED_FROM_WORLD",
+    "R_FRD_FROM_FLU",
+    "R_NED_FROM_WORLD",
+    "flu_from_frd",
+    "frd_from_flu",
+    "ned_from_world",
+    "q_ned_frd_from_q_world_flu",
+    "q_world_flu_from_q_ned_frd",
+    "world_from_ned",
+    "wrap_pi",
+    "yaw_ned_from_yaw_world",
+    "yaw_world_from_yaw_ned",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -154,19 +173,6 @@ def q_world_flu_from_q_ned_frd(q: ArrayLike) -> FloatArray:
     """
     inner = q_multiply(q_conjugate(Q_NED_FROM_WORLD), q)
     return q_multiply(inner, q_conjugate(Q_FLU_FROM_FRD))
-
-
-def wrap_pi(angle: float) -> float:
-    """Wrap an angle to (−π, π].
-
-    Args:
-        angle: Angle in rad.
-
-    Returns:
-        The equivalent angle in (−π, π], rad; NaN stays NaN.
-    """
-    wrapped = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 def yaw_ned_from_yaw_world(psi: float) -> float:

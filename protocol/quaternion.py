@@ -14,6 +14,16 @@ matrices ``(3, 3)`` or ``(..., 3, 3)``. The Euler-angle functions and
 Euler angles are ZYX (aerospace): the rotation is ``Rz(yaw) Ry(pitch)
 Rx(roll)``, i.e. intrinsic yaw, then pitch, then roll, all in radians and
 right-handed about the axes of whichever frame pair the quaternion relates.
+
+Rotations (`q_rotate`, the matrix conversions, `q_angle_between`) are
+computed by ``scipy.spatial.transform.Rotation`` (``scalar_first=True``).
+Hand-written on purpose: the algebra (`q_multiply`, `q_conjugate`,
+`q_normalize`), which also takes quaternions that are not rotations and
+runs in every frame conversion of every telemetry message; and the Euler
+conversions, which run at every guidance tick and every SITL setpoint
+(a scipy ``Rotation`` costs 10-20 µs to build, `q_from_euler_zyx` 1 µs)
+and keep their own gimbal-lock rule. `wrap_pi` is the project's one angle
+wrap (``protocol.frames`` re-exports it).
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
 
@@ -102,6 +113,15 @@ def q_normalize(q: ArrayLike) -> FloatArray:
     return q / norm
 
 
+def _rotations(q: FloatArray) -> Rotation:
+    """Rotations (scipy) of unit quaternions ``(..., 4)``, leading axes flattened.
+
+    The quaternions are copied: scipy needs writable buffers, and ``q`` may be
+    a read-only view (a broadcast, a caller's constant).
+    """
+    return Rotation.from_quat(np.array(q.reshape(-1, 4)), scalar_first=True)
+
+
 def q_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     """Rotate the vector ``v`` by ``q``: the vector part of ``q v q*``.
 
@@ -117,9 +137,10 @@ def q_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
         ``v`` in B coordinates, it is ``v`` in A coordinates.
     """
     q, v = q_normalize(q), _as_vector(v)
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1])
+    vs = np.array(np.broadcast_to(v, (*shape, 3)).reshape(-1, 3))  # writable
+    rotated = _rotations(np.broadcast_to(q, (*shape, 4))).apply(vs)
+    return rotated.reshape(*shape, 3)
 
 
 def rotation_matrix_from_q(q: ArrayLike) -> FloatArray:
@@ -131,17 +152,12 @@ def rotation_matrix_from_q(q: ArrayLike) -> FloatArray:
     Returns:
         The proper orthogonal matrix, shape (3, 3) or (..., 3, 3).
     """
-    w, x, y, z = np.moveaxis(q_normalize(q), -1, 0)
-    rows = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    q = q_normalize(q)
+    return _rotations(q).as_matrix().reshape(*q.shape[:-1], 3, 3)
 
 
 def q_from_rotation_matrix(r: ArrayLike, atol: float = 1e-6) -> FloatArray:
-    """Unit quaternion of a rotation matrix (Shepperd's method), with ``w >= 0``.
+    """Unit quaternion of a rotation matrix, with ``w >= 0``.
 
     Args:
         r: Proper orthogonal matrix, shape (3, 3) or (..., 3, 3).
@@ -164,24 +180,8 @@ def q_from_rotation_matrix(r: ArrayLike, atol: float = 1e-6) -> FloatArray:
         or np.max(np.abs(np.linalg.det(r) - 1.0), initial=0.0) > atol
     ):
         raise ValueError(f"not a rotation matrix within {atol}: {r.tolist()}")
-    d0, d1, d2 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    s21, s02 = r[..., 2, 1] + r[..., 1, 2], r[..., 0, 2] + r[..., 2, 0]
-    s10 = r[..., 1, 0] + r[..., 0, 1]
-    a21, a02 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0]
-    a10 = r[..., 1, 0] - r[..., 0, 1]
-    # Four times each component times the pivot component, for each pivot.
-    candidates = np.stack(
-        [
-            np.stack([1 + d0 + d1 + d2, a21, a02, a10], axis=-1),
-            np.stack([a21, 1 + d0 - d1 - d2, s10, s02], axis=-1),
-            np.stack([a02, s10, 1 - d0 + d1 - d2, s21], axis=-1),
-            np.stack([a10, s02, s21, 1 - d0 - d1 + d2], axis=-1),
-        ],
-        axis=-2,
-    )
-    pivot = np.argmax(np.stack([d0 + d1 + d2, d0, d1, d2], axis=-1), axis=-1)
-    chosen = np.take_along_axis(candidates, pivot[..., None, None], axis=-2)[..., 0, :]
-    q = q_normalize(chosen)
+    q = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat(scalar_first=True)
+    q = q.reshape(*r.shape[:-2], 4)
     return np.where(q[..., :1] < 0.0, -q, q)
 
 
@@ -212,8 +212,15 @@ def q_from_euler_zyx(roll: float, pitch: float, yaw: float) -> FloatArray:
     )
 
 
-def _wrap_pi(angle: float) -> float:
-    """Wrap an angle in rad to (−π, π]."""
+def wrap_pi(angle: float) -> float:
+    """Wrap an angle to (−π, π].
+
+    Args:
+        angle: Angle in rad.
+
+    Returns:
+        The equivalent angle in (−π, π], rad; NaN stays NaN.
+    """
     wrapped = math.remainder(angle, 2.0 * math.pi)
     return math.pi if wrapped == -math.pi else wrapped
 
@@ -251,9 +258,9 @@ def euler_zyx_from_q(q: ArrayLike) -> tuple[float, float, float]:
     yaw_plus_roll = 2 * math.atan2(z + x, w - y)
     yaw_minus_roll = 2 * math.atan2(z - x, w + y)
     if cos_pitch < _GIMBAL_LOCK_COS:
-        return 0.0, pitch, _wrap_pi(yaw_minus_roll if pitch > 0 else yaw_plus_roll)
-    roll = _wrap_pi((yaw_plus_roll - yaw_minus_roll) / 2)
-    yaw = _wrap_pi((yaw_plus_roll + yaw_minus_roll) / 2)
+        return 0.0, pitch, wrap_pi(yaw_minus_roll if pitch > 0 else yaw_plus_roll)
+    roll = wrap_pi((yaw_plus_roll - yaw_minus_roll) / 2)
+    yaw = wrap_pi((yaw_plus_roll + yaw_minus_roll) / 2)
     return roll, pitch, yaw
 
 
@@ -276,5 +283,5 @@ def q_angle_between(a: ArrayLike, b: ArrayLike) -> float:
     a, b = q_normalize(a), q_normalize(b)
     if a.shape != (4,) or b.shape != (4,):
         raise ValueError(f"q_angle_between takes two (4,) arrays, got {a.shape}")
-    d = q_multiply(q_conjugate(a), b)
-    return 2.0 * math.atan2(float(np.linalg.norm(d[1:])), abs(float(d[0])))
+    ra, rb = _rotations(a), _rotations(b)
+    return float((ra.inv() * rb).magnitude()[0])
