@@ -186,7 +186,7 @@ class Vehicle:
         ctrl = self._controller
         attitude = (0.0, 0.0, 0.0)
         if ctrl.needs_attitude(step, thrust):
-            attitude = self._attitude_deg()
+            attitude = self.attitude_estimate_deg()
         ctrl.update(step, thrust, (cmd.roll, cmd.pitch, cmd.yaw_rate), attitude, gyro)
         if thrust == 0 or not cmd.motors_allowed or not self._motors_enabled:
             self._motors = (0, 0, 0, 0)
@@ -199,7 +199,7 @@ class Vehicle:
         f = self._thrust_n
         self._targets = (f(motors[0]), f(motors[1]), f(motors[2]), f(motors[3]))
 
-    def _attitude_deg(self) -> tuple[float, float, float]:
+    def attitude_estimate_deg(self) -> tuple[float, float, float]:
         """The estimator's roll, legacy pitch (nose up > 0), yaw, deg.
 
         Ideal, plus white noise of ``attitude_noise_rad`` when configured.
@@ -301,6 +301,11 @@ class Vehicle:
     def tumbled(self) -> bool:
         """The firmware's tumble detector stopped the motors (latched)."""
         return self._commander.state is CommanderState.TUMBLED
+
+    @property
+    def controller(self) -> AttitudeController:
+        """The firmware's attitude controller: its PIDs and last outputs."""
+        return self._controller
 
     @property
     def last_setpoint(self) -> LegacySetpoint | None:

@@ -96,7 +96,7 @@ def step_response(profile, axis: str, seconds: float = 3.5) -> dict:
         else LegacySetpoint(0.0, 10.0, 0.0, u)
     )
     angle, out, cross = [], [], []
-    ctrl = vehicle._controller
+    ctrl = vehicle.controller
     for k in range(round(seconds * 1000)):
         if k % 10 == 0:
             vehicle.set_setpoint(sp)
@@ -194,7 +194,7 @@ def test_integral_limits_hold_on_the_ground(name):
     vehicle.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, 0))
     fly(vehicle, LegacySetpoint(20.0, 0.0, 0.0, 20000), 4.0)
     assert vehicle.landed
-    ctrl = vehicle._controller
+    ctrl = vehicle.controller
     gains = profile.controller
     assert ctrl.roll.integral == gains.roll_angle.integral_limit
     assert ctrl.roll_rate.integral == gains.roll_rate.integral_limit

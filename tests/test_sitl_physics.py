@@ -293,6 +293,6 @@ def test_attitude_noise_reaches_the_controller_only_when_asked():
     """Zero noise: the controller sees the true attitude; noise: it jitters."""
     profile = load_profile("cf21")
     ideal, noisy = Vehicle(profile), Vehicle(profile, seed=3, attitude_noise_rad=0.01)
-    assert ideal._attitude_deg() == pytest.approx((0.0, 0.0, 0.0))
-    samples = [noisy._attitude_deg()[0] for _ in range(2000)]
+    assert ideal.attitude_estimate_deg() == pytest.approx((0.0, 0.0, 0.0))
+    samples = [noisy.attitude_estimate_deg()[0] for _ in range(2000)]
     assert np.std(samples) == pytest.approx(np.degrees(0.01), rel=0.1)
