@@ -8,12 +8,16 @@ later POSCTL sub-modes (orbit, slow) and main modes 9 and up are not part of
 this project's vocabulary and are rejected.
 
 The numbers of `BaseMode`, `MavState` and `LandedState` are MAVLink's
-``MAV_MODE_FLAG``, ``MAV_STATE`` and ``MAV_LANDED_STATE`` (``common.xml``).
+``MAV_MODE_FLAG``, ``MAV_STATE`` and ``MAV_LANDED_STATE``, read from
+pymavlink's generated ``common`` dialect as in `protocol.enums`; PX4's mode
+numbers are not in ``common.xml`` and are written here.
 """
 
 from __future__ import annotations
 
 from enum import IntEnum, IntFlag
+
+from pymavlink.dialects.v20 import common as _mav
 
 
 class Px4MainMode(IntEnum):
@@ -43,38 +47,38 @@ class Px4AutoSubMode(IntEnum):
 class BaseMode(IntFlag):
     """``MAV_MODE_FLAG`` bits of ``HEARTBEAT.base_mode``."""
 
-    CUSTOM_MODE_ENABLED = 1
-    TEST = 2
-    AUTO = 4
-    GUIDED = 8
-    STABILIZE = 16
-    HIL = 32
-    MANUAL_INPUT = 64
-    SAFETY_ARMED = 128
+    CUSTOM_MODE_ENABLED = _mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    TEST = _mav.MAV_MODE_FLAG_TEST_ENABLED
+    AUTO = _mav.MAV_MODE_FLAG_AUTO_ENABLED
+    GUIDED = _mav.MAV_MODE_FLAG_GUIDED_ENABLED
+    STABILIZE = _mav.MAV_MODE_FLAG_STABILIZE_ENABLED
+    HIL = _mav.MAV_MODE_FLAG_HIL_ENABLED
+    MANUAL_INPUT = _mav.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    SAFETY_ARMED = _mav.MAV_MODE_FLAG_SAFETY_ARMED
 
 
 class MavState(IntEnum):
     """``MAV_STATE``, ``HEARTBEAT.system_status``."""
 
-    UNINIT = 0
-    BOOT = 1
-    CALIBRATING = 2
-    STANDBY = 3
-    ACTIVE = 4
-    CRITICAL = 5
-    EMERGENCY = 6
-    POWEROFF = 7
-    FLIGHT_TERMINATION = 8
+    UNINIT = _mav.MAV_STATE_UNINIT
+    BOOT = _mav.MAV_STATE_BOOT
+    CALIBRATING = _mav.MAV_STATE_CALIBRATING
+    STANDBY = _mav.MAV_STATE_STANDBY
+    ACTIVE = _mav.MAV_STATE_ACTIVE
+    CRITICAL = _mav.MAV_STATE_CRITICAL
+    EMERGENCY = _mav.MAV_STATE_EMERGENCY
+    POWEROFF = _mav.MAV_STATE_POWEROFF
+    FLIGHT_TERMINATION = _mav.MAV_STATE_FLIGHT_TERMINATION
 
 
 class LandedState(IntEnum):
     """``MAV_LANDED_STATE``, ``EXTENDED_SYS_STATE.landed_state``."""
 
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
+    UNDEFINED = _mav.MAV_LANDED_STATE_UNDEFINED
+    ON_GROUND = _mav.MAV_LANDED_STATE_ON_GROUND
+    IN_AIR = _mav.MAV_LANDED_STATE_IN_AIR
+    TAKEOFF = _mav.MAV_LANDED_STATE_TAKEOFF
+    LANDING = _mav.MAV_LANDED_STATE_LANDING
 
 
 _BASE_MODE_OF: dict[Px4MainMode, BaseMode] = {

@@ -31,6 +31,7 @@ import numpy as np
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_clock import VehicleClockEstimate
 from protocol.codec import Received
+from protocol.enums import EstimatorType, MavComponent, MavType
 from protocol.frames import world_from_ned, yaw_world_from_yaw_ned
 from protocol.messages import (
     Attitude,
@@ -44,8 +45,6 @@ from protocol.messages import (
 )
 from protocol.modes import BaseMode, LandedState, mode_name
 
-ESTIMATOR_MOCAP = 6
-AUTOPILOT_COMPONENT = 1
 MAX_STAMP_JUMP_S = 2.0
 """Largest believable step of a telemetry stamp from the newest one, s, beyond
 what the wall time since then allows (see `VehicleState._believable`)."""
@@ -122,7 +121,9 @@ class VehicleState:
         seen = self._candidates.setdefault(rx.src_system, [False, 0])
         msg = rx.message
         if isinstance(msg, Heartbeat):
-            seen[0] |= rx.src_component == AUTOPILOT_COMPONENT and msg.type != 6
+            seen[0] |= (
+                rx.src_component == MavComponent.AUTOPILOT and msg.type != MavType.GCS
+            )
         elif isinstance(msg, Attitude | AttitudeQuaternion | LocalPositionNed):
             seen[1] += 1
         if seen[0] and seen[1] >= IDENTIFY_AFTER:
@@ -155,7 +156,7 @@ class VehicleState:
             self._newest_stamp = (self._rx_wall, t)
 
     def _heartbeat(self, rx: Received, wall: float) -> None:
-        if rx.src_component != AUTOPILOT_COMPONENT:
+        if rx.src_component != MavComponent.AUTOPILOT:
             return
         hb: Heartbeat = rx.message  # type: ignore[assignment]
         self.armed = bool(hb.base_mode & BaseMode.SAFETY_ARMED)
@@ -204,7 +205,7 @@ class VehicleState:
 
     def _odometry(self, rx: Received, wall: float) -> None:
         msg: Odometry = rx.message  # type: ignore[assignment]
-        if msg.estimator_type != ESTIMATOR_MOCAP:
+        if msg.estimator_type != EstimatorType.MOCAP:
             return
         t = msg.time_usec * 1e-6
         if not self._believable(rx, t, *msg.pos_ned):

@@ -27,16 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol.enums import TYPE_MASK_ATTITUDE, TYPE_MASK_YAW_RATE  # also read from here
 from protocol.frames import q_ned_frd_from_q_world_flu, wrap_pi, yaw_ned_from_yaw_world
 from protocol.quaternion import q_from_euler_zyx
 
 FloatArray = NDArray[np.float64]
-
-TYPE_MASK_ATTITUDE = 7
-"""SET_ATTITUDE_TARGET mask: all body rates ignored; attitude and thrust used."""
-
-TYPE_MASK_YAW_RATE = 3
-"""SET_ATTITUDE_TARGET mask: roll and pitch rates ignored, body yaw rate used."""
 
 MIN_TRAVEL_SPEED = 0.1
 """Horizontal reference speed below which TRAVEL keeps its yaw, m/s."""

@@ -21,13 +21,12 @@ from offboard.guidance.estimation import Estimate
 from offboard.guidance.thrust_map import ThrustMap
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.mission.model import VehicleLimits
+from protocol.enums import TYPE_MASK_ATTITUDE
 from protocol.frames import GRAVITY_M_S2, yaw_ned_from_yaw_world
 from protocol.quaternion import q_from_euler_zyx
 
 SCALE_LIMIT = 0.3
 """The thrust-efficiency correction stays within +-30 %."""
-LEVEL_MASK = 7
-"""SET_ATTITUDE_TARGET type_mask: attitude + thrust, body rates ignored."""
 
 
 @dataclass(frozen=True)
@@ -115,4 +114,6 @@ class Guidance:
     def idle(self, yaw: float) -> Setpoint:
         """Level at ``yaw`` with zero thrust: what to stream on the ground."""
         q = q_from_euler_zyx(0.0, 0.0, yaw_ned_from_yaw_world(yaw))
-        return Setpoint(q, 0.0, LEVEL_MASK, 0.0, np.zeros(3), np.zeros(3), False)
+        return Setpoint(
+            q, 0.0, TYPE_MASK_ATTITUDE, 0.0, np.zeros(3), np.zeros(3), False
+        )
