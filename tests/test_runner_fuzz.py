@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 from fly_harness import sitl_and_runner
+from hostile import KINDS, HostileDatagrams
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from udp_relay import Relay
@@ -15,7 +16,6 @@ from udp_relay import Relay
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_state import VehicleState
 from protocol.codec import Codec
-from protocol.hostile import KINDS, HostileDatagrams
 from protocol.link import UdpLink
 from protocol.messages import (
     Attitude,

@@ -37,12 +37,12 @@ from fault_checks import (  # noqa: E402
     tlog_record_times,
 )
 from fly_harness import SPEED, sitl_and_runner  # noqa: E402
+from hostile import HostileDatagrams  # noqa: E402
 from processes import stop  # noqa: E402
 from udp_relay import Relay  # noqa: E402
 
 from offboard.flight.runner import FlyConfig, Runner  # noqa: E402
 from offboard.recording import read_recording  # noqa: E402
-from protocol.hostile import HostileDatagrams  # noqa: E402
 
 
 @dataclass

@@ -35,10 +35,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))  # the relay and the process helpers
 
+from hostile import HostileDatagrams  # noqa: E402
 from processes import stop  # noqa: E402
 from udp_relay import Relay  # noqa: E402
-
-from protocol.hostile import HostileDatagrams  # noqa: E402
 
 TRACKING_RMS_BOUND_M = 0.03
 """The clean flight tests' bound on the mission's tracking RMS (tests/test_fly.py)."""

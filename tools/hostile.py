@@ -1,5 +1,8 @@
 """Hostile datagrams for fuzzing a MAVLink endpoint (tests and tools only).
 
+Not part of the product: the tools import it as ``hostile`` (``tools/`` is
+their ``sys.path[0]``) and so do the tests (pytest's ``pythonpath``).
+
 `HostileDatagrams` makes, from a seeded generator, every kind of bad input
 a UDP MAVLink port must survive, in equal shares (``KINDS``):
 
@@ -26,10 +29,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from types import ModuleType
 
 import numpy as np
 from pymavlink.dialects.v10 import common as mavlink1
 from pymavlink.dialects.v20 import common as mavlink2
+
+from protocol.enums import (
+    EstimatorType,
+    MavAutopilot,
+    MavComponent,
+    MavFrame,
+    MavSeverity,
+    MavType,
+)
+from protocol.modes import (
+    BaseMode,
+    MavState,
+    Px4AutoSubMode,
+    Px4MainMode,
+    px4_custom_mode,
+)
 
 KINDS = (
     "random",
@@ -43,6 +63,28 @@ KINDS = (
 )
 _BAD_FLOATS = (math.nan, math.inf, -math.inf, 1e30, -1e30)
 _UNKNOWN_IDS = (300, 9000, 12_345, 0xFFFFFF)  # not in the common dialect
+_AUTOPILOT = MavComponent.AUTOPILOT
+_MOCAP = MavComponent.VISUAL_INERTIAL_ODOMETRY
+_OTHER_COMPONENTS = (
+    MavComponent.ALL,
+    mavlink2.MAV_COMP_ID_USER26,
+    MavComponent.MISSION_PLANNER,
+    _MOCAP,
+    mavlink2.MAV_COMP_ID_SYSTEM_CONTROL,
+)
+"""Components of the target system that are not its autopilot."""
+_MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version
+_LOITER = px4_custom_mode(Px4MainMode.AUTO, Px4AutoSubMode.LOITER)
+
+
+def _heartbeat(
+    dialect: ModuleType, base_mode: int = 0, custom_mode: int = 0
+) -> mavlink1.MAVLink_message | mavlink2.MAVLink_message:
+    """A standby PX4 quadrotor's HEARTBEAT in ``dialect`` (mavlink1 or mavlink2)."""
+    return dialect.MAVLink_heartbeat_message(
+        MavType.QUADROTOR, MavAutopilot.PX4, base_mode, custom_mode,
+        MavState.STANDBY, _MAVLINK_VERSION,
+    )  # fmt: skip
 
 
 class HostileDatagrams:
@@ -66,8 +108,8 @@ class HostileDatagrams:
         self.target_sysid = target_sysid
         self.rng = np.random.default_rng(seed)
         self._now = vehicle_time_s or (lambda: 0.0)
-        self._mav2 = mavlink2.MAVLink(None, target_sysid, 1)
-        self._mav1 = mavlink1.MAVLink(None, target_sysid, 1)
+        self._mav2 = mavlink2.MAVLink(None, target_sysid, _AUTOPILOT)
+        self._mav1 = mavlink1.MAVLink(None, target_sysid, _AUTOPILOT)
         self.sent = dict.fromkeys(KINDS, 0)
 
     def next(self) -> bytes:
@@ -85,22 +127,24 @@ class HostileDatagrams:
         return bytes(data)
 
     def _truncated(self) -> bytes:
-        frame = self._frame(self._telemetry(good=True), self.target_sysid, 1)
+        frame = self._frame(self._telemetry(good=True), self.target_sysid, _AUTOPILOT)
         return frame[: int(self.rng.integers(1, len(frame)))]
 
     def _bad_crc(self) -> bytes:
-        frame = bytearray(self._frame(self._telemetry(good=True), self.target_sysid, 1))
+        frame = bytearray(
+            self._frame(self._telemetry(good=True), self.target_sysid, _AUTOPILOT)
+        )
         i = int(self.rng.integers(10, len(frame)))
         frame[i] ^= int(self.rng.integers(1, 256))
         return bytes(frame)
 
     def _mavlink1(self) -> bytes:
-        self._mav1.srcSystem, self._mav1.srcComponent = self.target_sysid, 1
+        self._mav1.srcSystem, self._mav1.srcComponent = self.target_sysid, _AUTOPILOT
         stamp, bad = self._stamp_ms(), self._bad()
         msg = mavlink1.MAVLink_attitude_message(stamp, bad, bad, bad, 0.0, 0.0, 0.0)
         if self.rng.random() < 0.5:  # a stranger's v1 heartbeat
             self._mav1.srcSystem = self._other_sysid()
-            msg = mavlink1.MAVLink_heartbeat_message(2, 12, 0, 0, 3, 3)
+            msg = _heartbeat(mavlink1)
         return msg.pack(self._mav1)
 
     def _unknown(self) -> bytes:
@@ -108,8 +152,10 @@ class HostileDatagrams:
             msg = mavlink2.MAVLink_gps_raw_int_message(
                 0, 3, 1, 2, 3, 4, 5, 6, 7, int(self.rng.integers(0, 30))
             )
-            return self._frame(msg, self.target_sysid, 1)
-        frame = bytearray(self._frame(self._telemetry(good=True), self.target_sysid, 1))
+            return self._frame(msg, self.target_sysid, _AUTOPILOT)
+        frame = bytearray(
+            self._frame(self._telemetry(good=True), self.target_sysid, _AUTOPILOT)
+        )
         msg_id = int(self.rng.choice(_UNKNOWN_IDS))
         frame[7:10] = msg_id.to_bytes(3, "little")
         return bytes(frame)
@@ -121,17 +167,19 @@ class HostileDatagrams:
     def _other_system(self) -> bytes:
         sysid = self._other_sysid()
         if self.rng.random() < 0.5:  # another vehicle, in AUTO.LOITER, disarmed
-            msg = mavlink2.MAVLink_heartbeat_message(2, 12, 1, 4 << 16 | 3 << 24, 3, 3)
-            return self._frame(msg, sysid, 1)
+            msg = _heartbeat(mavlink2, BaseMode.CUSTOM_MODE_ENABLED, _LOITER)
+            return self._frame(msg, sysid, _AUTOPILOT)
         return self._frame(self._telemetry(good=True), sysid, self._component_of_last)
 
     def _other_component(self) -> bytes:
-        compid = int(self.rng.choice([0, 50, 190, 197, 250]))
+        compid = int(self.rng.choice(_OTHER_COMPONENTS))
         if self.rng.random() < 0.5:
-            msg = mavlink2.MAVLink_heartbeat_message(2, 12, 0, 0, 3, 3)
+            msg = _heartbeat(mavlink2)
         else:
             text = bytes(self.rng.integers(32, 127, 50, dtype=np.uint8)).decode()
-            msg = mavlink2.MAVLink_statustext_message(2, text.encode())
+            msg = mavlink2.MAVLink_statustext_message(
+                MavSeverity.CRITICAL, text.encode()
+            )
         return self._frame(msg, self.target_sysid, compid)
 
     # ---- pieces -----------------------------------------------------------
@@ -168,7 +216,7 @@ class HostileDatagrams:
         v = np.zeros(7) if good else r.normal(0, 1, 7)
         if not good and not far:  # the stamp is fine, a checked field is not
             v[int(r.integers(3))] = self._bad()
-        self._component_of_last = 1
+        self._component_of_last = _AUTOPILOT
         if kind == 0:
             return mavlink2.MAVLink_attitude_message(stamp, *v[:6])
         if kind == 1:
@@ -176,11 +224,12 @@ class HostileDatagrams:
             return mavlink2.MAVLink_attitude_quaternion_message(stamp, *q, 0, 0, 0)
         if kind == 2:
             return mavlink2.MAVLink_local_position_ned_message(stamp, *v[:6])
-        self._component_of_last = 197
+        self._component_of_last = _MOCAP
         nan = math.nan
         return mavlink2.MAVLink_odometry_message(
-            1000 * stamp, 1, 12, *v[:3], (nan, nan, nan, nan), nan, nan, nan, nan, nan,
-            nan, [nan] * 21, [nan] * 21, 0, 6, 100,
+            1000 * stamp, MavFrame.LOCAL_NED, MavFrame.BODY_FRD, *v[:3],
+            (nan, nan, nan, nan), nan, nan, nan, nan, nan, nan, [nan] * 21,
+            [nan] * 21, 0, EstimatorType.MOCAP, 100,
         )  # fmt: skip
 
-    _component_of_last = 1
+    _component_of_last = _AUTOPILOT
