@@ -107,6 +107,11 @@ def test_commands_are_acked_to_the_requester():
         ack = c.command(REQUEST_MESSAGE, MavMessageId.HOME_POSITION)
         assert ack.result == ACCEPTED
         c.wait_for(HomePosition)
+        # nothing to report yet (no setpoint seen): DENIED, and the vehicle lives on
+        ack = c.command(REQUEST_MESSAGE, MavMessageId.ATTITUDE_TARGET)
+        assert ack.result == MavResult.DENIED
+        assert c.command(ARM, 1.0).result == ACCEPTED
+        assert c.process.poll() is None
 
 
 def test_offboard_needs_setpoints_and_loss_triggers_land():

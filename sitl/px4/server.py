@@ -419,7 +419,8 @@ class VehicleServer:
             )
             return Outgoing(version)
         name = STREAM_IDS.get(msg_id)
-        return Outgoing(self._stream(name, s)) if name else None
+        message = self._stream(name, s) if name else None
+        return Outgoing(message) if message is not None else None
 
     def _stream(self, name: str, s: telemetry.Snapshot) -> Message | None:
         if name == "ATTITUDE_TARGET":
