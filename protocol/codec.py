@@ -307,6 +307,8 @@ def _pack(
         payload = payload.ljust(ext.offset, b"\0")
         payload[ext.offset : ext.offset + ext.layout.size] = ext.layout.pack(*value)
     # _pack is what every generated pack() calls: header, CRC, trim, signature.
+    # It is private and pymavlink has no public equivalent, hence the <2.5
+    # bound on pymavlink in pyproject.toml.
     return pmsg._pack(mav, pmsg.crc_extra, bytes(payload))
 
 
