@@ -7,8 +7,10 @@ import pytest
 from fly_harness import SPEED, sitl_and_runner
 
 from protocol.codec import Codec
+from protocol.enums import MavCmd
 from protocol.link import UdpLink
 from protocol.messages import CommandLong
+from protocol.modes import BaseMode, Px4AutoSubMode, Px4MainMode
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -53,8 +55,11 @@ def test_offboard_loss_ends_the_flight():
             assert thread.is_alive()
         port = int(flight.runner.config.connect.rsplit(":", 1)[1])
         with UdpLink(f"udpout:127.0.0.1:{port}", Codec(200, 190)) as pilot:
-            hold = CommandLong(target_system=1, target_component=1, command=176,
-                               param1=1, param2=4, param3=3)  # fmt: skip
+            hold = CommandLong(target_system=1, target_component=1,
+                               command=MavCmd.DO_SET_MODE,
+                               param1=BaseMode.CUSTOM_MODE_ENABLED,
+                               param2=Px4MainMode.AUTO,
+                               param3=Px4AutoSubMode.LOITER)  # fmt: skip
             pilot.send(hold)
         thread.join(timeout=10)
     assert out["outcome"] == "offboard_lost"

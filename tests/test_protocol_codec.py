@@ -13,7 +13,19 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from protocol import messages as m
 from protocol.codec import Codec, Received
+from protocol.enums import (
+    TYPE_MASK_ATTITUDE,
+    AttitudeTargetMask,
+    EstimatorType,
+    MavAutopilot,
+    MavCmd,
+    MavParamType,
+    MavResult,
+    MavSeverity,
+    MavType,
+)
 from protocol.errors import DecodeError, ProtocolError, SigningKeyError
+from protocol.modes import BaseMode, LandedState, MavState, Px4MainMode, px4_custom_mode
 from protocol.signing import (
     SIGNING_EPOCH_UNIX_S,
     SigningConfig,
@@ -27,7 +39,11 @@ OTHER_KEY = bytes(range(1, 33))
 
 SAMPLES = (
     m.Heartbeat(
-        type=2, autopilot=12, base_mode=129, custom_mode=393216, system_status=4
+        type=MavType.QUADROTOR,
+        autopilot=MavAutopilot.PX4,
+        base_mode=BaseMode.CUSTOM_MODE_ENABLED | BaseMode.SAFETY_ARMED,
+        custom_mode=px4_custom_mode(Px4MainMode.OFFBOARD),
+        system_status=MavState.ACTIVE,
     ),
     m.SysStatus(
         onboard_control_sensors_present=1 << 28 | 0b111,
@@ -57,7 +73,7 @@ SAMPLES = (
     m.ParamValue(
         param_id="ABCDEFGHIJKLMNOP",  # 16 characters: no NUL terminator on the wire
         param_value=0.375,
-        param_type=9,
+        param_type=MavParamType.REAL32,
         param_count=42,
         param_index=3,
     ),
@@ -66,7 +82,7 @@ SAMPLES = (
         target_component=1,
         param_id="COM_OF_LOSS_T",
         param_value=1.5,
-        param_type=9,
+        param_type=MavParamType.REAL32,
     ),
     m.Attitude(
         time_boot_ms=10, roll=0.125, pitch=-0.25, yaw=3.0, rates_frd=(0.5, -0.5, 1.0)
@@ -84,7 +100,7 @@ SAMPLES = (
         time_boot_ms=13,
         target_system=1,
         target_component=1,
-        type_mask=7,
+        type_mask=TYPE_MASK_ATTITUDE,
         q_ned_frd=(0.5, 0.5, -0.5, 0.5),
         thrust=0.625,
         rates_frd=(0.25, -0.25, 0.5),
@@ -92,7 +108,7 @@ SAMPLES = (
     ),
     m.AttitudeTarget(
         time_boot_ms=14,
-        type_mask=128,
+        type_mask=AttitudeTargetMask.ATTITUDE_IGNORE,
         q_ned_frd=(1.0, 0.0, 0.0, 0.0),
         thrust=0.5,
         rates_frd=(0.0, 0.0, 1.5),
@@ -100,7 +116,7 @@ SAMPLES = (
     m.CommandLong(
         target_system=1,
         target_component=1,
-        command=400,
+        command=MavCmd.COMPONENT_ARM_DISARM,
         confirmation=2,
         param1=1.0,
         param2=21196.0,
@@ -109,24 +125,31 @@ SAMPLES = (
     m.CommandInt(
         target_system=1,
         target_component=1,
-        frame=6,
-        command=192,
+        frame=mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        command=mavlink2.MAV_CMD_DO_REPOSITION,
         param4=NAN,
         x=473_977_418,
         y=85_455_939,
         z=10.5,
     ),
     m.CommandAck(
-        command=176,
-        result=1,
+        command=MavCmd.DO_SET_MODE,
+        result=MavResult.TEMPORARILY_REJECTED,
         progress=255,
         result_param2=-7,
         target_system=245,
         target_component=190,
     ),
-    m.MissionRequestList(target_system=1, target_component=1, mission_type=2),
+    m.MissionRequestList(
+        target_system=1,
+        target_component=1,
+        mission_type=mavlink2.MAV_MISSION_TYPE_RALLY,
+    ),
     m.MissionCount(target_system=245, target_component=190, count=0),
-    m.StatusText(severity=6, text="Switching to Offboard is currently not available"),
+    m.StatusText(
+        severity=MavSeverity.INFO,
+        text="Switching to Offboard is currently not available",
+    ),
     m.AutopilotVersion(
         capabilities=0b1110_0000_1110,
         flight_sw_version=0x010F_0000,
@@ -149,11 +172,13 @@ SAMPLES = (
         approach_ned=(0.0, 0.0, -1.0),
         time_usec=5,
     ),
-    m.ExtendedSysState(vtol_state=0, landed_state=2),
+    m.ExtendedSysState(
+        vtol_state=mavlink2.MAV_VTOL_STATE_UNDEFINED, landed_state=LandedState.IN_AIR
+    ),
     m.BatteryStatus(
         id=1,
-        battery_function=1,
-        type=3,
+        battery_function=mavlink2.MAV_BATTERY_FUNCTION_ALL,
+        type=mavlink2.MAV_BATTERY_TYPE_LION,
         temperature_degc=25.5,
         voltages_v=(4.2, 4.1, 4.15) + (NAN,) * 7,
         current_battery_a=10.25,
@@ -161,10 +186,10 @@ SAMPLES = (
         energy_consumed_j=12300.0,
         battery_remaining_percent=80.0,
         time_remaining=600,
-        charge_state=1,
+        charge_state=mavlink2.MAV_BATTERY_CHARGE_STATE_OK,
         voltages_ext_v=(3.9, NAN, NAN, NAN),
-        mode=0,
-        fault_bitmask=4,
+        mode=mavlink2.MAV_BATTERY_MODE_UNKNOWN,
+        fault_bitmask=mavlink2.MAV_BATTERY_FAULT_CELL_FAIL,
     ),
     m.Odometry(
         time_usec=1_700_000_000_000_000,
@@ -174,7 +199,7 @@ SAMPLES = (
         rates_frd=(0.125, 0.0, -0.25),
         pose_covariance=(0.015625,) + (0.0,) * 20,
         reset_counter=1,
-        estimator_type=6,
+        estimator_type=EstimatorType.MOCAP,
         quality=100,
     ),
     m.AttPosMocap(
@@ -186,7 +211,7 @@ SAMPLES = (
     m.RequestDataStream(
         target_system=1,
         target_component=1,
-        req_stream_id=0,
+        req_stream_id=mavlink2.MAV_DATA_STREAM_ALL,
         req_message_rate=4,
         start_stop=1,
     ),
@@ -275,7 +300,7 @@ def test_quaternion_order_on_the_wire():
         time_boot_ms=0,
         target_system=1,
         target_component=1,
-        type_mask=7,
+        type_mask=TYPE_MASK_ATTITUDE,
         q_ned_frd=q,
         thrust=0.5,
     )
@@ -343,7 +368,7 @@ def test_thrust_body_is_on_the_wire_and_harmless_to_pymavlink():
     assert len(Codec(1, 1).encode(zero)) == 10 + 39 + 2  # trailing zeros trimmed
     old_sender = pymavlink_frame(
         mavlink2.MAVLink_set_attitude_target_message(
-            0, 1, 1, 7, [1, 0, 0, 0], 0, 0, 0, 0.5
+            0, 1, 1, TYPE_MASK_ATTITUDE, [1, 0, 0, 0], 0, 0, 0, 0.5
         )
     )
     (received,) = Codec(1, 1).decode(old_sender)
@@ -392,7 +417,7 @@ def test_dataclasses_validate_shapes_and_text():
 
 def test_received_text_outside_ascii_is_replaced():
     """A STATUSTEXT with UTF-8 bytes decodes (with ?), it is not dropped."""
-    pmsg = mavlink2.MAVLink_statustext_message(6, "Temp 30 °C".encode())
+    pmsg = mavlink2.MAVLink_statustext_message(MavSeverity.INFO, "Temp 30 °C".encode())
     (received,) = Codec(1, 1).decode(pymavlink_frame(pmsg))
     assert received.message.text.startswith("Temp 30 ?")
 
@@ -535,7 +560,9 @@ def test_unsigned_and_wrongly_signed_frames_are_rejected():
     receiver = signed_codec()
     assert receiver.decode(Codec(5, 1).encode(HEARTBEAT)) == []
     assert receiver.decode(signed_codec(key=OTHER_KEY).encode(HEARTBEAT)) == []
-    pmsg = mavlink2.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3)
+    pmsg = mavlink2.MAVLink_heartbeat_message(
+        MavType.GCS, MavAutopilot.INVALID, 0, 0, MavState.ACTIVE, 3
+    )
     assert receiver.decode(pymavlink_frame(pmsg, mavlink1=True)) == []
     assert receiver.rejected == {"unsigned": 2, "bad_signature": 1}
 

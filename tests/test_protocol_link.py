@@ -14,28 +14,43 @@ import pytest
 
 from protocol import messages as m
 from protocol.codec import Codec, Received
+from protocol.enums import TYPE_MASK_ATTITUDE, MavAutopilot, MavCmd, MavType
 from protocol.errors import ProtocolError
 from protocol.link import UdpLink, UdpUrl, parse_udp_url
+from protocol.modes import BaseMode, MavState
 from protocol.signing import SigningConfig
 from protocol.tlog import FLUSH_INTERVAL_S, TlogWriter
 
 pytestmark = pytest.mark.timeout(60)
 
 HEARTBEAT = m.Heartbeat(
-    type=2, autopilot=12, base_mode=1, custom_mode=0, system_status=3
+    type=MavType.QUADROTOR,
+    autopilot=MavAutopilot.PX4,
+    base_mode=BaseMode.CUSTOM_MODE_ENABLED,
+    custom_mode=0,
+    system_status=MavState.STANDBY,
 )
 GCS_HEARTBEAT = m.Heartbeat(
-    type=6, autopilot=8, base_mode=0, custom_mode=0, system_status=4
+    type=MavType.GCS,
+    autopilot=MavAutopilot.INVALID,
+    base_mode=0,
+    custom_mode=0,
+    system_status=MavState.ACTIVE,
 )
 SETPOINT = m.SetAttitudeTarget(
     time_boot_ms=1,
     target_system=1,
     target_component=1,
-    type_mask=7,
+    type_mask=TYPE_MASK_ATTITUDE,
     q_ned_frd=(1.0, 0.0, 0.0, 0.0),
     thrust=0.5,
 )
-ARM = m.CommandLong(target_system=1, target_component=1, command=400, param1=1.0)
+ARM = m.CommandLong(
+    target_system=1,
+    target_component=1,
+    command=MavCmd.COMPONENT_ARM_DISARM,
+    param1=1.0,
+)
 ATTITUDE = m.AttitudeQuaternion(time_boot_ms=5, q_ned_frd=(1.0, 0.0, 0.0, 0.0))
 ODOMETRY = m.Odometry(
     time_usec=5, pos_ned=(0.0, 0.0, -1.0), q_ned_frd=(1.0, 0.0, 0.0, 0.0)

@@ -16,6 +16,7 @@ from udp_relay import Relay
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_state import VehicleState
 from protocol.codec import Codec
+from protocol.enums import EstimatorType, MavAutopilot, MavComponent, MavType
 from protocol.link import UdpLink
 from protocol.messages import (
     Attitude,
@@ -24,11 +25,31 @@ from protocol.messages import (
     LocalPositionNed,
     Odometry,
 )
+from protocol.modes import (
+    BaseMode,
+    MavState,
+    Px4AutoSubMode,
+    Px4MainMode,
+    px4_custom_mode,
+)
 
 pytestmark = pytest.mark.timeout(120)
 
-VEHICLE = Codec(1, 1)
-MOCAP = Codec(1, 197)
+VEHICLE = Codec(1, MavComponent.AUTOPILOT)
+MOCAP = Codec(1, MavComponent.VISUAL_INERTIAL_ODOMETRY)
+
+
+def px4_heartbeat(
+    base_mode: int = 0, custom_mode: int = 0, state: MavState = MavState.STANDBY
+) -> Heartbeat:
+    """A PX4 quadrotor's HEARTBEAT (by default standby, no mode)."""
+    return Heartbeat(
+        type=MavType.QUADROTOR,
+        autopilot=MavAutopilot.PX4,
+        base_mode=base_mode,
+        custom_mode=custom_mode,
+        system_status=state,
+    )
 
 
 def _synced_state() -> tuple[VehicleState, Codec, list[str]]:
@@ -37,8 +58,10 @@ def _synced_state() -> tuple[VehicleState, Codec, list[str]]:
     state = VehicleState(None, Rejections(lines.append))
     runner = Codec(245, 191)
     good = [
-        VEHICLE.encode(Heartbeat(type=2, autopilot=12, base_mode=129,
-                                 custom_mode=6 << 16, system_status=4)),
+        VEHICLE.encode(px4_heartbeat(
+            BaseMode.CUSTOM_MODE_ENABLED | BaseMode.SAFETY_ARMED,
+            px4_custom_mode(Px4MainMode.OFFBOARD), MavState.ACTIVE,
+        )),
         VEHICLE.encode(Attitude(time_boot_ms=10_000, roll=0.01, pitch=-0.02, yaw=0.5)),
         VEHICLE.encode(AttitudeQuaternion(time_boot_ms=10_000,
                                           q_ned_frd=(1.0, 0.0, 0.0, 0.0))),
@@ -46,7 +69,7 @@ def _synced_state() -> tuple[VehicleState, Codec, list[str]]:
                                         vel_ned=(0.1, 0.0, 0.0))),
         MOCAP.encode(Odometry(time_usec=10_000_000, pos_ned=(1.0, 2.0, -1.5),
                               q_ned_frd=(float("nan"),) * 4,
-                              estimator_type=6)),
+                              estimator_type=EstimatorType.MOCAP)),
     ]  # fmt: skip
     good[1:1] = [good[1]] * 20  # a vehicle is taken for one once it streams
     for frame in good:
@@ -104,7 +127,7 @@ def test_repeated_and_older_fixes_are_refused():
     for t_us in (10_000_000, 9_990_000, 10_010_000):
         frame = MOCAP.encode(Odometry(time_usec=t_us, pos_ned=(1.0, 2.0, -1.5),
                                       q_ned_frd=(float("nan"),) * 4,
-                                      estimator_type=6))  # fmt: skip
+                                      estimator_type=EstimatorType.MOCAP))  # fmt: skip
         for rx in codec.decode(frame):
             state.accept(rx, 0.0)
     assert [f.t for f in state.take_fixes()] == [10.01]
@@ -127,8 +150,10 @@ def test_rejection_log_is_rate_limited():
 def _stranger(port: int, stop: threading.Event, sent: list[int]) -> None:
     """Believable frames of other systems from another address, till ``stop``."""
     codec = Codec(42, 1)
-    beat = Heartbeat(type=2, autopilot=12, base_mode=1, custom_mode=4 << 16 | 3 << 24,
-                     system_status=3)  # fmt: skip
+    beat = px4_heartbeat(
+        BaseMode.CUSTOM_MODE_ENABLED,
+        px4_custom_mode(Px4MainMode.AUTO, Px4AutoSubMode.LOITER),
+    )
     with UdpLink(f"udpout:127.0.0.1:{port}", codec) as link:
         while not stop.is_set():
             link.send(beat)
@@ -213,8 +238,7 @@ def test_fuzzed_flight_completes_unaffected():
 
 def test_a_pinned_link_hears_its_peer_only():
     """After pin_peer a stranger's valid frames never arrive nor redirect."""
-    beat = Heartbeat(type=2, autopilot=12, base_mode=0, custom_mode=0,
-                     system_status=3)  # fmt: skip
+    beat = px4_heartbeat()
     with (
         UdpLink("udpin:127.0.0.1:0", Codec(245, 191)) as runner,
         UdpLink(f"udpout:127.0.0.1:{runner.local_address[1]}", Codec(1, 1)) as vehicle,
@@ -232,9 +256,7 @@ def test_a_pinned_link_hears_its_peer_only():
 
 def test_reordered_frames_are_not_counted_as_lost():
     codec = Codec(1, 1)
-    encoded = [codec.encode(Heartbeat(type=2, autopilot=12, base_mode=0,
-                                       custom_mode=0, system_status=3))
-               for _ in range(6)]  # fmt: skip
+    encoded = [codec.encode(px4_heartbeat()) for _ in range(6)]
     with (
         UdpLink("udpin:127.0.0.1:0", Codec(245, 191)) as runner,
         UdpLink(f"udpout:127.0.0.1:{runner.local_address[1]}", Codec(1, 1)) as sender,
@@ -252,8 +274,7 @@ def test_hostile_systems_do_not_get_picked_as_the_vehicle():
     state = VehicleState(None)
     codec = Codec(245, 191)
     hostile = HostileDatagrams(1, seed=5, vehicle_time_s=lambda: 10.0)
-    beat = VEHICLE.encode(Heartbeat(type=2, autopilot=12, base_mode=0,
-                                    custom_mode=0, system_status=3))  # fmt: skip
+    beat = VEHICLE.encode(px4_heartbeat())
     for k in range(3000):
         data = hostile.next()
         if k >= 2000 and k % 20 == 0:  # the vehicle starts streaming late

@@ -15,10 +15,11 @@ import pytest
 from fly_harness import sitl_and_runner
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
-from sitl_harness import running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
 
 from offboard.cli.main import main as offboard_main
 from protocol.codec import Codec
+from protocol.enums import TYPE_MASK_ATTITUDE, MavCmd, MavFrame, MavParamType, MavResult
 from protocol.messages import (
     AttitudeTarget,
     CommandAck,
@@ -33,13 +34,15 @@ from protocol.messages import (
     SetAttitudeTarget,
     StatusText,
 )
-from protocol.modes import BaseMode, mode_name
+from protocol.modes import BaseMode, Px4AutoSubMode, Px4MainMode, mode_name
 from protocol.signing import SigningConfig, write_signing_key
 from sitl.cli import main as sitl_main
 
 pytestmark = pytest.mark.timeout(90)
-ARM, SET_MODE, LAND = 400, 176, 21
-OFFBOARD, AUTO_LAND = (1.0, 6.0, 0.0), (1.0, 4.0, 6.0)  # param1..3 of DO_SET_MODE
+ARM, SET_MODE, LAND = MavCmd.COMPONENT_ARM_DISARM, MavCmd.DO_SET_MODE, MavCmd.NAV_LAND
+CUSTOM = float(BaseMode.CUSTOM_MODE_ENABLED)
+OFFBOARD = (CUSTOM, float(Px4MainMode.OFFBOARD), 0.0)  # param1..3 of DO_SET_MODE
+AUTO_LAND = (CUSTOM, float(Px4MainMode.AUTO), float(Px4AutoSubMode.LAND))
 
 
 def attacks() -> dict[str, Message]:
@@ -47,29 +50,31 @@ def attacks() -> dict[str, Message]:
     cmd = {"target_system": 1, "target_component": 1}
     return {
         "arm": CommandLong(**cmd, command=ARM, param1=1.0),
-        "arm_int": CommandInt(**cmd, frame=0, command=ARM, param1=1.0),
+        "arm_int": CommandInt(**cmd, frame=mavlink2.MAV_FRAME_GLOBAL, command=ARM,
+                              param1=1.0),
         "set_mode_land": CommandLong(**cmd, command=SET_MODE, param1=AUTO_LAND[0],
                                      param2=AUTO_LAND[1], param3=AUTO_LAND[2]),
-        "setpoint": SetAttitudeTarget(**cmd, time_boot_ms=0, type_mask=7,
+        "setpoint": SetAttitudeTarget(**cmd, time_boot_ms=0,
+                                      type_mask=TYPE_MASK_ATTITUDE,
                                       q_ned_frd=(1.0, 0.0, 0.0, 0.0), thrust=0.3),
         "param_set": ParamSet(**cmd, param_id="COM_OF_LOSS_T", param_value=2.0,
-                              param_type=9),
+                              param_type=MavParamType.REAL32),
         "ping": Ping(time_usec=1, seq=1, target_system=0, target_component=0),
     }  # fmt: skip
 
 
 def position_target_frame() -> bytes:
     """An unsigned SET_POSITION_TARGET_LOCAL_NED (outside our subset) via pymavlink."""
-    mav = mavlink2.MAVLink(None, srcSystem=245, srcComponent=190)
+    mav = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
     msg = mavlink2.MAVLink_set_position_target_local_ned_message(
-        0, 1, 1, 1, 0b110111111000, 0, 0, -1, 0, 0, 0, 0, 0, 0, 0, 0
+        0, 1, 1, MavFrame.LOCAL_NED, 0b110111111000, 0, 0, -1, 0, 0, 0, 0, 0, 0, 0, 0
     )
     return bytes(msg.pack(mav))
 
 
 def mavlink1(frame_v2_msg: CommandLong) -> bytes:
     """The same COMMAND_LONG as a MAVLink 1 frame (v1 cannot carry a signature)."""
-    mav = mavlink2.MAVLink(None, srcSystem=245, srcComponent=190)
+    mav = mavlink2.MAVLink(None, srcSystem=GCS_SYSID, srcComponent=GCS_COMPID)
     mav.WIRE_PROTOCOL_VERSION = "1.0"
     m = frame_v2_msg
     pmsg = mavlink2.MAVLink_command_long_message(
@@ -88,10 +93,11 @@ def test_signed_vehicle_ignores_every_unsigned_or_foreign_command(tmp_path):
     """Unsigned, wrong key, MAVLink 1: no ACK, no reply, no effect; all counted."""
     key_file, other_file = tmp_path / "key.hex", tmp_path / "other.hex"
     key, other = write_signing_key(key_file), write_signing_key(other_file)
-    signed = Codec(245, 190, SigningConfig(key=key))
+    signed = Codec(GCS_SYSID, GCS_COMPID, SigningConfig(key=key))
     with running_sitl("--signing-key", str(key_file)) as c:
         sent = 0
-        for codec in (Codec(245, 190), Codec(245, 190, SigningConfig(key=other))):
+        foreign = Codec(GCS_SYSID, GCS_COMPID, SigningConfig(key=other))
+        for codec in (Codec(GCS_SYSID, GCS_COMPID), foreign):
             c.link.codec = codec
             for _ in range(20):  # 0.2 s of each: a setpoint stream, repeated commands
                 for msg in attacks().values():
@@ -119,8 +125,8 @@ def test_signed_vehicle_ignores_every_unsigned_or_foreign_command(tmp_path):
     assert not hb.base_mode & BaseMode.SAFETY_ARMED
     assert mode_name(hb.custom_mode) == "AUTO.LOITER"  # not AUTO.LAND
     assert loss_t == pytest.approx(0.4)  # not 2.0
-    assert offboard.result == 1  # TEMPORARILY_REJECTED: no setpoint was accepted
-    assert armed.result == 0  # the right key still commands it
+    assert offboard.result == MavResult.TEMPORARILY_REJECTED  # no setpoint accepted
+    assert armed.result == MavResult.ACCEPTED  # the right key still commands it
     assert counts["unsigned"] >= len(attacks()) * 20 + 2
     assert counts["bad_signature"] >= len(attacks()) * 20
     assert any(t.startswith("rejected unsigned") for t in texts)  # told once

@@ -19,6 +19,7 @@ from pymavlink import mavutil
 
 from offboard.flight.runner import FlyConfig, Runner
 from offboard.guidance.thrust_map import load_thrust_map
+from protocol.enums import MavCmd
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -42,7 +43,7 @@ def _arm_commands(tlog) -> list:
     log = mavutil.mavlink_connection(str(tlog), dialect="common")
     out = []
     while (msg := log.recv_match(type="COMMAND_LONG")) is not None:
-        if msg.command == 400 and msg.param1 == 1:
+        if msg.command == MavCmd.COMPONENT_ARM_DISARM and msg.param1 == 1:
             out.append(msg)
     log.close()
     return out
