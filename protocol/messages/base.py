@@ -7,7 +7,11 @@ per element (`Split`), an SI scalar carried as a scaled integer (`Scaled`),
 ASCII text (`Text`) or a zero-padded byte array (`Blob`). Every other field
 has its pymavlink name and is in wire units already. `BaseMessage`
 normalises the listed fields after construction and converts all fields in
-``to_wire`` / ``from_wire``, so no message class writes its own.
+``to_wire`` / ``from_wire``, so no message class writes its own. Per class,
+the table is compiled once into plain copies (whole values and tuple
+elements) and the few conversions: encoding stays as cheap as the
+hand-written dicts it replaces (the SITL encodes ~200 messages per vehicle
+second).
 """
 
 import math
@@ -69,11 +73,22 @@ MM = Scale(1, 1000)  # mm -> m
 
 
 class FieldSpec:
-    """How one dataclass field is checked and carried.
+    """How one dataclass field is checked and carried on the wire.
 
-    The base does what a plain field needs: same name, same value, no
-    normalisation. `BaseMessage` copies fields without a spec directly.
+    The base is a field carried unchanged under its own name, with no
+    normalisation; fields without a spec are treated the same way.
+    Subclasses that convert the value (``wire_names`` is None) implement
+    ``put`` and ``take``.
     """
+
+    def wire_names(self, name: str) -> str | tuple[str, ...] | None:
+        """Where field ``name`` travels unconverted, for `BaseMessage` to copy.
+
+        Returns:
+            One wire field's name (the whole value), one name per element of
+            a tuple, or None if ``put`` and ``take`` convert the value.
+        """
+        return name
 
     def normalise(self, msg: object, name: str) -> None:
         """Check (and convert in place) the field ``name`` of a new ``msg``."""
@@ -83,11 +98,11 @@ class FieldSpec:
 
         ``label`` (``Class.field``) names the field in error messages.
         """
-        wire[name] = value
+        raise NotImplementedError(f"{label} is copied, not converted")
 
     def take(self, wire: Mapping[str, Any], name: str, values: dict) -> None:
         """Read field ``name`` from decoded ``wire`` fields into ``values``."""
-        values[name] = wire[name]
+        raise NotImplementedError(f"{name} is copied, not converted")
 
 
 @dataclass(frozen=True)
@@ -107,6 +122,12 @@ class Floats(FieldSpec):
     wire: str | None = None
     scale: Scale | None = None
     optional: bool = False
+
+    def wire_names(self, name: str) -> str | None:
+        """The wire array's name, or None if scaled or optional (converted)."""
+        if self.scale is not None or self.optional:
+            return None
+        return self.wire or name
 
     def normalise(self, msg: object, name: str) -> None:
         """Make the field a tuple of ``size`` floats or raise ProtocolError."""
@@ -137,17 +158,13 @@ class Split(FieldSpec):
         """Name the wire fields: ``Split("x", "y", "z")`` for ``pos_ned``."""
         self.names = names
 
+    def wire_names(self, name: str) -> tuple[str, ...]:
+        """One wire scalar per element."""
+        return self.names
+
     def normalise(self, msg: object, name: str) -> None:
         """Make the field a tuple of ``len(names)`` floats or raise ProtocolError."""
         object.__setattr__(msg, name, _floats(msg, name, len(self.names)))
-
-    def put(self, wire: Wire, name: str, value: Any, label: str) -> None:
-        """Write one element under each wire name."""
-        wire.update(zip(self.names, value, strict=True))
-
-    def take(self, wire: Mapping[str, Any], name: str, values: dict) -> None:
-        """Gather the wire scalars into the tuple."""
-        values[name] = tuple(wire[n] for n in self.names)
 
 
 @dataclass(frozen=True)
@@ -161,6 +178,10 @@ class Scaled(FieldSpec):
 
     wire: str
     scale: Scale
+
+    def wire_names(self, name: str) -> None:
+        """None: converted."""
+        return None
 
     def put(self, wire: Wire, name: str, value: Any, label: str) -> None:
         """Write the raw integer (raises ProtocolError if not finite)."""
@@ -176,6 +197,10 @@ class Text(FieldSpec):
     """ASCII text of at most ``size`` characters (a char array on the wire)."""
 
     size: int
+
+    def wire_names(self, name: str) -> None:
+        """None: converted (ASCII bytes on the wire, ``?`` for others off it)."""
+        return None
 
     def normalise(self, msg: object, name: str) -> None:
         """Raise ProtocolError unless the field is short enough ASCII text."""
@@ -206,6 +231,10 @@ class Blob(FieldSpec):
         object.__setattr__(msg, name, _blob(msg, name, self.size))
 
 
+PLAIN = FieldSpec()
+"""The spec of a field that ``wire_fields`` does not list."""
+
+
 def wire_map(**specs: FieldSpec) -> Mapping[str, FieldSpec]:
     """A read-only ``wire_fields`` table: dataclass field name -> its spec."""
     return MappingProxyType(specs)
@@ -229,8 +258,10 @@ class BaseMessage:
         """Fields under their pymavlink names, in wire units."""
         layout = _layout(type(self))
         values = vars(self)
-        wire = {name: values[name] for name in layout.plain}
-        for name, spec, label in layout.specs:
+        wire = {key: values[name] for key, name in layout.copies}
+        for key, name, i in layout.spread:
+            wire[key] = values[name][i]
+        for name, spec, label in layout.converted:
             spec.put(wire, name, values[name], label)
         return wire
 
@@ -242,24 +273,31 @@ class BaseMessage:
         as ASCII with replacement) become ``?``.
         """
         layout = _layout(cls)
-        values = {name: wire[name] for name in layout.plain}
-        for name, spec, _ in layout.specs:
+        values = {name: wire[key] for key, name in layout.copies}
+        for name, keys in layout.gathers:
+            values[name] = tuple(wire[key] for key in keys)
+        for name, spec, _ in layout.converted:
             spec.take(wire, name, values)
         return cls(**values)
 
 
 @dataclass(frozen=True)
 class _Layout:
-    """The fields of one message class, split once for ``to_wire``/``from_wire``.
+    """One message class's fields, sorted once for ``to_wire``/``from_wire``.
 
     Attributes:
-        plain: Fields carried as they are, in dataclass order.
-        specs: ``(field, spec, "Class.field")`` of the ``wire_fields``, in
-            declaration order (the order in which conversion errors are found).
+        copies: ``(wire name, field)`` of the fields carried whole, unchanged.
+        spread: ``(wire name, field, index)`` of each element carried alone.
+        gathers: ``(field, wire names)`` of the same, by field.
+        converted: ``(field, spec, "Class.field")`` of the fields whose spec
+            converts them, in declaration order (the order in which conversion
+            errors are found).
     """
 
-    plain: tuple[str, ...]
-    specs: tuple[tuple[str, FieldSpec, str], ...]
+    copies: tuple[tuple[str, str], ...]
+    spread: tuple[tuple[str, str, int], ...]
+    gathers: tuple[tuple[str, tuple[str, ...]], ...]
+    converted: tuple[tuple[str, FieldSpec, str], ...]
 
 
 @cache
@@ -269,11 +307,17 @@ def _layout(cls: type[BaseMessage]) -> _Layout:
     unknown = cls.wire_fields.keys() - set(names)
     if unknown:
         raise TypeError(f"{cls.__name__}.wire_fields names no field: {unknown}")
+    routes = {n: cls.wire_fields.get(n, PLAIN).wire_names(n) for n in names}
+    whole = [(keys, n) for n, keys in routes.items() if isinstance(keys, str)]
+    split = [(n, keys) for n, keys in routes.items() if isinstance(keys, tuple)]
     return _Layout(
-        plain=tuple(n for n in names if n not in cls.wire_fields),
-        specs=tuple(
-            (name, spec, f"{cls.__name__}.{name}")
-            for name, spec in cls.wire_fields.items()
+        copies=tuple(whole),
+        spread=tuple((key, n, i) for n, keys in split for i, key in enumerate(keys)),
+        gathers=tuple(split),
+        converted=tuple(
+            (n, spec, f"{cls.__name__}.{n}")
+            for n, spec in cls.wire_fields.items()
+            if routes[n] is None
         ),
     )
 
