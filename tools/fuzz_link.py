@@ -5,7 +5,7 @@
 
 Starts a SITL and a real ``offboard fly`` process with a relay between them
 (``tests/udp_relay.py``): the SITL sends to the relay, the relay forwards
-both ways and injects hostile datagrams (`protocol.hostile`, every kind in
+both ways and injects hostile datagrams (``tools/hostile.py``, every kind in
 equal shares) toward the runner *and* toward the SITL from the address
 each of them believes is its peer, so nothing is filtered by address and
 every datagram goes through the decoder and the belief checks. Injection

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from protocol.frames import GRAVITY_M_S2
+from protocol.frames import GRAVITY_M_S2, wrap_pi
 from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.thrust_map import command_for_thrust, thrust_function
 from sitl.profile import Profile
@@ -75,7 +75,7 @@ def setpoint_toward(
     total = math.sqrt(fx * fx + fy * fy + fz * fz)
     tm = profile.thrust_map
     per_motor = min(total / 4.0, thrust_function(tm)(float(tm.command_max)))
-    heading_error = math.atan2(math.sin(target_yaw - yaw), math.cos(target_yaw - yaw))
+    heading_error = wrap_pi(target_yaw - yaw)
     return LegacySetpoint(
         roll_deg=math.degrees(roll),
         pitch_deg=-math.degrees(pitch_nose_down),  # legacy pitch: nose up +
