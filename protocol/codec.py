@@ -309,7 +309,7 @@ def _pack(
     # _pack is what every generated pack() calls: header, CRC, trim, signature.
     # It is private and pymavlink has no public equivalent, hence the <2.5
     # bound on pymavlink in pyproject.toml.
-    return pmsg._pack(mav, pmsg.crc_extra, bytes(payload))
+    return pmsg._pack(mav, pmsg.crc_extra, bytes(payload))  # noqa: SLF001 (pinned <2.5)
 
 
 def _to_dataclass(pmsg: mavlink2.MAVLink_message, frame: bytes) -> Message | Unknown:
