@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from offboard.planning.diagnosis import Diagnosis
-    from offboard.planning.program import ConeProgram
+from offboard.planning.diagnosis import Diagnosis
+from offboard.planning.program import ConeProgram
 
 
 class PlanningError(RuntimeError):
