@@ -9,10 +9,11 @@ import time
 
 import numpy as np
 import pytest
-from processes import stop
+from ports import free_udp_port
 
 import offboard
 from offboard.demo import run_demo
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.runner import FlyConfig
 from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
@@ -58,24 +59,15 @@ def _fly_process(tmp_path, port: int) -> subprocess.Popen:
 
 
 def _sitl(port: int) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-           f"udpout:127.0.0.1:{port}", "--speed", "2",
-           "--start", "-1", "-1", "0"]  # fmt: skip
-    return subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    return start_sitl([f"udpout:127.0.0.1:{port}"], [(-1.0, -1.0, 0.0)],
+                      stdout=None, profile=DEMO_PROFILE, speed=2.0,
+                      seed=None)  # fmt: skip
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
     """SIGTERM lands first and closes the file; SIGKILL leaves it readable."""
-    port = _free_port()
+    port = free_udp_port()
     fly = _fly_process(tmp_path, port)
     sitl = _sitl(port)
     try:
@@ -83,8 +75,8 @@ def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
         os.kill(fly.pid, sig)
         fly.wait(timeout=60)
     finally:
-        stop(fly)
-        stop(sitl)
+        stop_sitl(fly)
+        stop_sitl(sitl)
     rec = read_recording(tmp_path / "f.rrd")
     assert len(rec.flown_t) > 100 and len(rec.planned_t) > 20
     if sig == signal.SIGTERM:

@@ -1,14 +1,12 @@
 """Several vehicles in one emulator: contact is a crash, one link routes by id."""
 
-import subprocess
-import sys
 import tempfile
 import time
 
 import pytest
-from processes import stop
-from sitl_harness import GCS_COMPID, GCS_SYSID
+from sitl_harness import DEFAULT_PROFILE, GCS_COMPID, GCS_SYSID
 
+from offboard.demo.sitl_process import start_sitl, stop_sitl
 from protocol.codec import Codec, Received
 from protocol.enums import MavCmd, MavComponent, MavResult
 from protocol.link import UdpLink
@@ -114,12 +112,12 @@ def test_cli_fleet_on_one_link_routes_by_id_and_reports_ground_contact():
     """
     gcs = UdpLink("udpin:127.0.0.1:0", GCS)
     port = gcs.local_address[1]
-    cmd = [sys.executable, "-m", "sitl", "--vehicles", "3", "--one-link",
-           "--link", f"udpout:127.0.0.1:{port}", "--speed", "2",
-           "--start", "0", "0", "0", "0.1", "0", "0", "2", "0", "0",
-           "--contact-radius", "0.15"]  # fmt: skip
     log = tempfile.TemporaryFile(mode="w+")
-    process = subprocess.Popen(cmd, stderr=log, text=True)
+    process = start_sitl([f"udpout:127.0.0.1:{port}"],
+                         [(0, 0, 0), (0.1, 0, 0), (2, 0, 0)], one_link=True,
+                         profile=DEFAULT_PROFILE, speed=2.0, seed=None,
+                         extra=["--contact-radius", "0.15"], stderr=log,
+                         stdout=None)  # fmt: skip
     try:
         seen: list[Received] = []
         end = time.monotonic() + 10
@@ -139,7 +137,7 @@ def test_cli_fleet_on_one_link_routes_by_id_and_reports_ground_contact():
         assert (1, "collision with vehicle 2 at 0.10 m: motors cut") in texts
         assert (2, "collision with vehicle 1 at 0.10 m: motors cut") in texts
     finally:
-        stop(process)
+        stop_sitl(process)
         gcs.close()
         log.seek(0)
         stderr = log.read()

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -24,8 +23,9 @@ import time
 import pytest
 from fault_checks import setpoint_stamps, tlog_record_times
 from fly_harness import SPEED
-from processes import stop
+from ports import free_udp_port
 
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.recording import read_recording, verify_recording
 
 pytestmark = pytest.mark.timeout(120)
@@ -33,26 +33,19 @@ pytestmark = pytest.mark.timeout(120)
 MAX_LOST_S = 0.5
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL],
                          ids=["INT", "TERM", "KILL"])  # fmt: skip
 def test_runner_files_survive_the_signal(tmp_path, sig):
-    port = _free_port()
+    port = free_udp_port()
     tlog, rrd, sitl_tlog = tmp_path / "f.tlog", tmp_path / "f.rrd", tmp_path / "s.tlog"
     fly_cmd = [sys.executable, "-m", "offboard", "fly", "table_4_2", "--connect",
                f"udpin:127.0.0.1:{port}", "--tlog", str(tlog), "--record", str(rrd),
                "--json"]  # fmt: skip
-    sitl_cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-                f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start",
-                "-1", "-1", "0", "--seed", "1", "--tlog", str(sitl_tlog)]  # fmt: skip
     fly = subprocess.Popen(fly_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)  # fmt: skip
-    sitl = subprocess.Popen(sitl_cmd, stderr=subprocess.DEVNULL)
+    sitl = start_sitl([f"udpout:127.0.0.1:{port}"], [(-1.0, -1.0, 0.0)],
+                      stdout=None, profile=DEMO_PROFILE, speed=SPEED, seed=1,
+                      extra=["--tlog", str(sitl_tlog)])  # fmt: skip
     try:
         for line in fly.stderr:
             if " s mission " in line:
@@ -64,8 +57,8 @@ def test_runner_files_survive_the_signal(tmp_path, sig):
         if sig == signal.SIGKILL:
             time.sleep(0.5)  # the SITL logs what it last received
     finally:
-        stop(fly)
-        stop(sitl)
+        stop_sitl(fly)
+        stop_sitl(sitl)
     records = tlog_record_times(tlog)  # pymavlink reads it
     assert len(records) > 500
     flown = read_recording(rrd)

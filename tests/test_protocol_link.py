@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable, Iterator
 
 import pytest
+from ports import free_udp_port
 
 from protocol import messages as m
 from protocol.codec import Codec, Received
@@ -105,11 +106,6 @@ def recv_until(
 
 def types_of(received: list[Received]) -> list[type]:
     return [type(r.message) for r in received]
-
-
-def free_port() -> int:
-    with UdpLink("udpin:127.0.0.1:0", Codec(1, 1)) as probe:
-        return probe.local_address[1]
 
 
 # --- URLs ------------------------------------------------------------------
@@ -286,7 +282,7 @@ def test_garbage_does_not_become_the_reply_peer(links):
 
 def test_udpout_to_a_closed_port_does_not_raise(links):
     """ICMP port-unreachable errors are swallowed by recv and send."""
-    client = links(f"udpout:127.0.0.1:{free_port()}")
+    client = links(f"udpout:127.0.0.1:{free_udp_port()}")
     assert client.send(HEARTBEAT)
     assert client.recv(0.1) == []
     client.send(HEARTBEAT)  # may be refused (False), must not raise

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ports import free_tcp_port
 
 from offboard import load_mission, plan
 from offboard.flight_plan import FlightPlan, build_flight, landing_from
@@ -367,12 +368,6 @@ def test_only_the_recording_package_imports_rerun():
     assert all(u.startswith("offboard/recording/") for u in users), sorted(users)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_for_port(port: int, timeout_s: float = 10.0) -> None:
     end = time.monotonic() + timeout_s
     while True:
@@ -386,7 +381,7 @@ def wait_for_port(port: int, timeout_s: float = 10.0) -> None:
 
 def test_streams_to_a_running_viewer_as_well(tmp_path, flight):
     """--viewer: a listening ``rerun --save`` gets the same flight as the file."""
-    port, received = free_port(), tmp_path / "received.rrd"
+    port, received = free_tcp_port(), tmp_path / "received.rrd"
     server = subprocess.Popen(
         [*viewer_command(), "--port", str(port), "--save", str(received)],
         stdout=subprocess.DEVNULL,

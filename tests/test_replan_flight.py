@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fly_harness import SPEED, sitl_and_runner
-from processes import stop
 
+from offboard.demo.sitl_process import stop_sitl
 from offboard.replanning import ReplanSettings
 
 pytestmark = pytest.mark.timeout(120)
@@ -70,7 +70,7 @@ def _fly_with_target(mission: str, settings: ReplanSettings, *shape: str):
         try:
             return flight.runner.run().to_json(), flight
         finally:
-            stop(sim)
+            stop_sitl(sim)
 
 
 def test_a_gust_is_recovered_with_replanning_and_not_without():

@@ -11,30 +11,23 @@ fence requests); the flight must not mind.
 
 import re
 import shutil
-import socket
 import subprocess
-import sys
 
 import pytest
 from fly_harness import SPEED
-from processes import stop
+from ports import free_udp_port
 
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.runner import FlyConfig, Runner
 
 pytestmark = pytest.mark.timeout(90)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_runner_flies_the_sitl_through_mavproxy(tmp_path):
     """Take-off, mission, landing through the router; MAVProxy sees it all."""
     mavproxy = shutil.which("mavproxy.py")
     assert mavproxy, "MAVProxy is a test dependency: pip install -e '.[test]'"
-    master = _free_port()
+    master = free_udp_port()
     log: list[str] = []
     runner = Runner(FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0",
                               connect_timeout_s=20.0), progress=log.append)  # fmt: skip
@@ -49,19 +42,16 @@ def test_runner_flies_the_sitl_through_mavproxy(tmp_path):
         cwd=tmp_path,
     )  # fmt: skip
     start = runner.mission.start_position
-    sitl = subprocess.Popen(
-        [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
-         "--link", f"udpout:127.0.0.1:{master}", "--speed", str(SPEED),
-         "--start", str(start[0]), str(start[1]), "0", "--seed", "1"],
-        stderr=sitl_log,
-    )  # fmt: skip
+    sitl = start_sitl([f"udpout:127.0.0.1:{master}"], [(start[0], start[1], 0.0)],
+                      stderr=sitl_log, stdout=None, profile=DEMO_PROFILE,
+                      speed=SPEED, seed=1)  # fmt: skip
     try:
         summary = runner.run().to_json()
         peers = set(runner.link.stats().peers)
     finally:
         runner.link.close()
-        stop(sitl)
-        stop(router)
+        stop_sitl(sitl)
+        stop_sitl(router)
     router_log.seek(0)
     routed = router_log.read()
     sitl_log.seek(0)

@@ -15,7 +15,7 @@ import pytest
 from fly_harness import sitl_and_runner
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
-from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, sitl_client
 
 from offboard.cli.main import main as offboard_main
 from protocol.codec import Codec
@@ -94,7 +94,7 @@ def test_signed_vehicle_ignores_every_unsigned_or_foreign_command(tmp_path):
     key_file, other_file = tmp_path / "key.hex", tmp_path / "other.hex"
     key, other = write_signing_key(key_file), write_signing_key(other_file)
     signed = Codec(GCS_SYSID, GCS_COMPID, SigningConfig(key=key))
-    with running_sitl("--signing-key", str(key_file)) as c:
+    with sitl_client("--signing-key", str(key_file)) as c:
         sent = 0
         foreign = Codec(GCS_SYSID, GCS_COMPID, SigningConfig(key=other))
         for codec in (Codec(GCS_SYSID, GCS_COMPID), foreign):

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
-from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, sitl_client
 
 from protocol.codec import Codec
 from protocol.enums import (
@@ -198,7 +198,7 @@ def vehicle_state(c) -> tuple:
 
 def test_hostile_datagrams_neither_crash_nor_stall_nor_change_the_vehicle():
     """Fuzz + flood: still answering, state unchanged, rejections counted."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         before = vehicle_state(c)
         sent = 0
 

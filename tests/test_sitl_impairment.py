@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 import pytest
-from sitl_harness import running_sitl
+from sitl_harness import sitl_client
 
 from protocol.messages import AttitudeQuaternion, Odometry, Ping
 from sitl.cli import main as sitl_main
@@ -150,7 +150,7 @@ def test_cli_refuses_bad_fault_values(capsys, argv, flag, expected):
 def test_live_sitl_delays_its_link_and_goes_down_on_schedule():
     """--latency doubles into the PING round trip; --outage and --mocap-outage gap."""
     args = ("--latency", "0.05", "--outage", "1.5:2.0", "--mocap-outage", "0.5:1.0")
-    with running_sitl(*args) as c:
+    with sitl_client(*args) as c:
         rtts = []
         for seq in range(5):
             sent = time.monotonic()

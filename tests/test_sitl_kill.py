@@ -12,7 +12,7 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from sitl_harness import running_sitl
+from sitl_harness import sitl_client
 
 from protocol.messages import Ping
 
@@ -36,7 +36,7 @@ def read_tlog(path) -> tuple[int, float, set[str]]:
 def test_tlog_survives_the_signal(tmp_path, sig):
     """Readable after any signal; at most 0.5 s missing after SIGKILL."""
     tlog = tmp_path / "vehicle.tlog"
-    with running_sitl("--tlog", str(tlog)) as c:
+    with sitl_client("--tlog", str(tlog)) as c:
         for seq in range(50):  # 1 s of traffic both ways
             c.send(Ping(time_usec=seq, seq=seq, target_system=0, target_component=0))
             c.pump(0.02)

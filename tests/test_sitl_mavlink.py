@@ -6,7 +6,7 @@ import time
 
 import pytest
 from pymavlink import mavutil
-from sitl_harness import GCS_COMPID, GCS_SYSID, running_sitl
+from sitl_harness import GCS_COMPID, GCS_SYSID, sitl_client
 
 from protocol.codec import Codec
 from protocol.enums import (
@@ -65,7 +65,7 @@ def setpoint(thrust=0.3, q=LEVEL, mask=ATTITUDE, target=1) -> SetAttitudeTarget:
 
 def test_heartbeat_identity_and_streams():
     """A PX4 quadrotor heartbeat at 1 Hz and the telemetry streams a GCS needs."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         got = c.pump(2.2)
     beats = [r for r in got if isinstance(r.message, Heartbeat)]
     assert 2 <= len(beats) <= 3
@@ -91,7 +91,7 @@ def test_heartbeat_identity_and_streams():
 
 def test_commands_are_acked_to_the_requester():
     """Arm/disarm accepted, unknown command UNSUPPORTED, ACK addressed to us."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         ack = c.command(ARM, 1.0)
         assert ack.result == ACCEPTED
         assert (ack.target_system, ack.target_component) == (GCS_SYSID, GCS_COMPID)
@@ -116,7 +116,7 @@ def test_commands_are_acked_to_the_requester():
 
 def test_offboard_needs_setpoints_and_loss_triggers_land():
     """OFFBOARD refused without a stream, accepted with one; loss -> AUTO.LAND."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         refused = c.command(SET_MODE, *OFFBOARD)
         assert refused.result == MavResult.TEMPORARILY_REJECTED
         c.wait_for(StatusText, lambda r: "Offboard" in r.message.text)
@@ -147,7 +147,7 @@ def test_offboard_needs_setpoints_and_loss_triggers_land():
 )
 def test_bad_setpoints_are_rejected_and_never_applied(bad, word):
     """Each bad setpoint gets a STATUSTEXT naming the field; the target stays."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         c.send(setpoint(0.3))
         c.wait_for(AttitudeTarget, lambda r: r.message.thrust == pytest.approx(0.3))
         c.send(bad)
@@ -165,7 +165,7 @@ def test_bad_setpoints_are_rejected_and_never_applied(bad, word):
 
 def test_setpoint_for_another_system_is_ignored():
     """A setpoint addressed to sysid 7 neither applies nor raises a STATUSTEXT."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         c.send(setpoint(0.3))
         c.wait_for(AttitudeTarget, lambda r: r.message.thrust == pytest.approx(0.3))
         c.send(setpoint(0.9, target=7))
@@ -179,7 +179,7 @@ def test_setpoint_for_another_system_is_ignored():
 
 def test_ping_timesync_params_missions_and_ftp():
     """The housekeeping a ground station relies on, each answered correctly."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         c.send(Ping(time_usec=123, seq=7))
         pong = c.wait_for(Ping).message
         assert (pong.time_usec, pong.seq, pong.target_system) == (123, 7, 245)
@@ -217,7 +217,7 @@ def test_ping_timesync_params_missions_and_ftp():
 
 def test_accelerated_clock_stamps_vehicle_time():
     """At 5x, vehicle timestamps advance about 5 s per wall second."""
-    with running_sitl(speed=5.0) as c:
+    with sitl_client(speed=5.0) as c:
         got = [r for r in c.pump(1.0) if isinstance(r.message, LocalPositionNed)]
     stamps = [r.message.time_boot_ms for r in got]
     assert (stamps[-1] - stamps[0]) / 1000 == pytest.approx(5.0, rel=0.15)
@@ -225,7 +225,7 @@ def test_accelerated_clock_stamps_vehicle_time():
 
 def test_disarmed_vehicle_ignores_thrust_and_ack_denies_disarm_in_air():
     """Setpoints do not spin a disarmed vehicle; disarm in the air is DENIED."""
-    with running_sitl() as c:
+    with sitl_client() as c:
         stream = lambda: c.send(setpoint(0.8))  # noqa: E731
         c.pump(0.3)
         got = [
@@ -251,7 +251,7 @@ def test_disarmed_vehicle_ignores_thrust_and_ack_denies_disarm_in_air():
 def test_sigterm_exits_cleanly_and_the_tlog_reads_back(tmp_path):
     """SIGTERM ends the SITL with status 0; its tlog holds both directions."""
     tlog = tmp_path / "vehicle.tlog"
-    with running_sitl("--tlog", str(tlog)) as c:
+    with sitl_client("--tlog", str(tlog)) as c:
         assert c.command(ARM, 1.0).result == ACCEPTED
         c.pump(0.3)
         c.process.terminate()
@@ -268,7 +268,7 @@ def test_signed_vehicle_refuses_unsigned_commands(tmp_path):
     """With a key, unsigned commands get no answer; signed ones are acked."""
     key_file = tmp_path / "key.hex"
     key = write_signing_key(key_file)
-    with running_sitl("--signing-key", str(key_file)) as c:
+    with sitl_client("--signing-key", str(key_file)) as c:
         arm = CommandLong(
             target_system=1, target_component=AUTOPILOT, command=ARM, param1=1
         )

@@ -19,9 +19,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 import warnings
@@ -30,7 +27,10 @@ from contextlib import contextmanager
 from typing import IO, TypeVar
 
 import pytest
-from processes import stop
+from ports import free_tcp_port, free_udp_port
+from sitl_harness import DEFAULT_PROFILE
+
+from offboard.demo.sitl_process import start_sitl, stop_sitl
 
 with warnings.catch_warnings():
     # 3.17.4 warns on import that the gRPC API has moved to ``mavsdk-grpc``.
@@ -53,24 +53,17 @@ FLIGHT_S = 40.0
 """Bound on the whole MAVSDK session, connection included."""
 
 
-def free_port(kind: socket.SocketKind, host: str) -> int:
-    """A port the kernel has just found free for ``kind`` on ``host``."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind((host, 0))
-        return s.getsockname()[1]
-
-
 @contextmanager
 def sitl_process(port: int) -> Iterator[IO[str]]:
     """A real-time SITL sending to 127.0.0.1:``port``; yields its stderr log."""
-    cmd = [sys.executable, "-m", "sitl", "--link", f"udpout:127.0.0.1:{port}",
-           "--speed", "1"]  # fmt: skip
     with tempfile.TemporaryFile(mode="w+") as log:
-        process = subprocess.Popen(cmd, stderr=log, text=True)
+        process = start_sitl([f"udpout:127.0.0.1:{port}"], [(0.0, 0.0, 0.0)],
+                             stderr=log, stdout=None, profile=DEFAULT_PROFILE,
+                             speed=1.0, seed=None)  # fmt: skip
         try:
             yield log
         finally:
-            stop(process)
+            stop_sitl(process)
 
 
 def stop_mavsdk_server(drone: System) -> None:
@@ -173,8 +166,8 @@ async def fly(drone: System, port: int, log: IO[str]) -> None:
 @pytest.mark.filterwarnings("ignore:path is deprecated:DeprecationWarning")
 def test_mavsdk_arms_flies_offboard_and_disarms():
     """MAVSDK 3.17.4 connects, reads telemetry, holds OFFBOARD 2 s and disarms."""
-    udp_port = free_port(socket.SOCK_DGRAM, "127.0.0.1")
-    grpc_port = free_port(socket.SOCK_STREAM, "")  # mavsdk_server binds 0.0.0.0
+    udp_port = free_udp_port()
+    grpc_port = free_tcp_port("")  # mavsdk_server binds 0.0.0.0
     drone = System(port=grpc_port)
     start = time.monotonic()
     with sitl_process(udp_port) as log:

@@ -7,16 +7,15 @@ UDP on loopback (the swap through the demo, which writes every file too).
 
 import json
 import subprocess
-import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numpy as np
 import pytest
-from processes import stop
 
 from offboard.demo import run_demo
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.mission.swarm_file import load_swarm
 from offboard.recording import read_recording, recording_entity_paths
 from offboard.swarm.runner import SwarmConfig, SwarmFlight
@@ -31,15 +30,11 @@ starves a setpoint stream past the vehicles' 0.4 s offboard-loss timeout."""
 
 def _sitl(links, starts, sysid: int = 1) -> subprocess.Popen:
     """A fleet on ``links`` (ids 1..M), or one vehicle with ``sysid``."""
-    flat = [f"{c:g}" for s in starts for c in (s[0], s[1], 0.0)]
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014",
-           "--speed", str(SPEED), "--start", *flat, "--seed", "1"]  # fmt: skip
-    if len(links) > 1:
-        cmd += ["--vehicles", str(len(links)), "--links", *links]
-    else:
-        cmd += ["--link", links[0], "--sysid", str(sysid)]
+    extra = ["--sysid", str(sysid)] if len(links) == 1 else []
     log = tempfile.TemporaryFile(mode="w+")
-    process = subprocess.Popen(cmd, stderr=log, text=True)
+    process = start_sitl(links, [(s[0], s[1], 0.0) for s in starts], stderr=log,
+                         stdout=None, profile=DEMO_PROFILE, speed=SPEED, seed=1,
+                         extra=extra)  # fmt: skip
     process.log = log  # type: ignore[attr-defined]
     return process
 
@@ -128,8 +123,8 @@ def test_one_vehicle_lost_the_others_land():
             thread.join(timeout=60)
             assert not thread.is_alive()
         finally:
-            stop(fleet)
-            stop(lone)
+            stop_sitl(fleet)
+            stop_sitl(lone)
     per = out["per_vehicle"]
     assert per["cf4"]["outcome"] == "telemetry_lost"
     assert out["outcome"] == "failed" and out["reason"].startswith("cf4 ended")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -14,20 +13,15 @@ import numpy as np
 import pytest
 from fault_checks import failsafe_time, setpoint_stamps, sitl_events
 from fly_harness import SPEED
-from processes import stop
+from ports import free_udp_port
 from pymavlink import mavutil
 
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.runner import FlyConfig, Runner
 from offboard.guidance.thrust_map import load_thrust_map
 from protocol.enums import MavCmd
 
 pytestmark = pytest.mark.timeout(120)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _setpoints(tlog) -> list:
@@ -62,18 +56,18 @@ def test_killed_runner_failsafe_then_takeover_lands_without_rearm(tmp_path):
     command is hover at the current state (thrust within 10 % of the hover
     thrust of the thrust map, tilt under 5 degrees).
     """
-    port = _free_port()
+    port = free_udp_port()
     first_tlog, second_tlog = tmp_path / "first.tlog", tmp_path / "second.tlog"
     sitl_tlog = tmp_path / "sitl.tlog"  # what the vehicle received, kept on SIGTERM
     fly = [sys.executable, "-m", "offboard", "fly", "table_4_2", "--connect",
            f"udpin:127.0.0.1:{port}", "--tlog", str(first_tlog)]  # fmt: skip
-    sitl_cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-                f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start",
-                "-1", "-1", "0", "--seed", "1", "--tlog", str(sitl_tlog)]  # fmt: skip
     with tempfile.TemporaryFile(mode="w+") as err:
         first = subprocess.Popen(fly, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                  text=True)  # fmt: skip
-        sitl = subprocess.Popen(sitl_cmd, stderr=err, text=True)
+        sitl = start_sitl([f"udpout:127.0.0.1:{port}"], [(-1.0, -1.0, 0.0)],
+                          stderr=err, stdout=None, profile=DEMO_PROFILE,
+                          speed=SPEED, seed=1,
+                          extra=["--tlog", str(sitl_tlog)])  # fmt: skip
         try:
             for line in first.stderr:  # the first runner's progress
                 if " s hold " in line:
@@ -93,8 +87,8 @@ def test_killed_runner_failsafe_then_takeover_lands_without_rearm(tmp_path):
             summary = second.run().to_json()
             time.sleep(0.3)
         finally:
-            stop(first)
-            stop(sitl)
+            stop_sitl(first)
+            stop_sitl(sitl)
         err.seek(0)
         events = sitl_events(err.read())
     assert summary["outcome"] == "taken_over", (summary["reason"], log)

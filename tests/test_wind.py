@@ -1,10 +1,10 @@
 """SITL wind: the model (closed forms), the CLI flags, the force reaching the body."""
 
 import math
-import socket
 
 import numpy as np
 import pytest
+from ports import free_udp_port
 
 from protocol.frames import GRAVITY_M_S2
 from sitl.cli import build_parser, config_from_args
@@ -58,9 +58,7 @@ def test_cli_flags_build_the_model():
 
 def _falling_sitl(wind: WindModel) -> Sitl:
     """A disarmed vehicle 20 m up (free fall), its telemetry sent nowhere."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_udp_port()
     cfg = SitlConfig(profile="cf1-2014", link=f"udpout:127.0.0.1:{port}",
                      start_world=(0.0, 0.0, 20.0), wind=wind)  # fmt: skip
     return Sitl(cfg)

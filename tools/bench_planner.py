@@ -57,11 +57,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import cvxpy_oracle
+
 import offboard
 from offboard import Mission, PlannerSettings, TimeMode
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import cvxpy_oracle  # noqa: E402
 
 MISSION = "table_4_2"
 DEFAULT_STEPS = (25, 50, 100, 200, 400)

@@ -18,7 +18,6 @@ import argparse
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -27,22 +26,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the flight harness and log readers
-
-from fault_checks import (  # noqa: E402
+from fault_checks import (
     failsafe_time,
     setpoint_stamps,
     sitl_events,
     tlog_record_times,
 )
-from fly_harness import SPEED, sitl_and_runner  # noqa: E402
-from hostile import HostileDatagrams  # noqa: E402
-from processes import stop  # noqa: E402
-from udp_relay import Relay  # noqa: E402
+from fly_harness import SPEED, sitl_and_runner
+from hostile import HostileDatagrams
+from ports import free_udp_port
+from udp_relay import Relay
 
-from offboard.flight.runner import FlyConfig, Runner  # noqa: E402
-from offboard.recording import read_recording  # noqa: E402
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
+from offboard.flight.runner import FlyConfig, Runner
+from offboard.recording import read_recording
 
 
 @dataclass
@@ -56,18 +53,11 @@ class Row:
     data_lost: str
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _sitl(port: int, tlog: Path, err) -> subprocess.Popen:
     """The cf1-2014 SITL at the mission's start, sending to ``port``, with a tlog."""
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-           f"udpout:127.0.0.1:{port}", "--speed", str(SPEED), "--start", "-1", "-1",
-           "0", "--seed", "1", "--tlog", str(tlog)]  # fmt: skip
-    return subprocess.Popen(cmd, stderr=err, text=True)
+    return start_sitl([f"udpout:127.0.0.1:{port}"], [(-1.0, -1.0, 0.0)], stderr=err,
+                      stdout=None, profile=DEMO_PROFILE, speed=SPEED, seed=1,
+                      extra=["--tlog", str(tlog)])  # fmt: skip
 
 
 def _failsafe_after_last_setpoint(events, sitl_tlog: Path) -> float | None:
@@ -146,7 +136,7 @@ def fuzz_row() -> Row:
 def killed_runner(sig: int) -> Row:
     """``offboard fly`` (a process) signalled mid-mission."""
     name = {signal.SIGINT: "SIGINT", signal.SIGTERM: "SIGTERM"}.get(sig, "SIGKILL")
-    port = _free_port()
+    port = free_udp_port()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         fly = subprocess.Popen(
@@ -167,8 +157,8 @@ def killed_runner(sig: int) -> Row:
             out, _ = fly.communicate(timeout=60)
             time.sleep(1.5)
         finally:
-            stop(fly)
-            stop(sitl)
+            stop_sitl(fly)
+            stop_sitl(sitl)
         err.seek(0)
         events = sitl_events(err.read())
         err.close()
@@ -190,7 +180,7 @@ def killed_runner(sig: int) -> Row:
 
 def takeover_row() -> Row:
     """SIGKILL in the hold, then a new runner against the descending vehicle."""
-    port = _free_port()
+    port = free_udp_port()
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         fly = subprocess.Popen(
@@ -212,8 +202,8 @@ def takeover_row() -> Row:
             summary = runner.run().to_json()
             time.sleep(0.5)
         finally:
-            stop(fly)
-            stop(sitl)
+            stop_sitl(fly)
+            stop_sitl(sitl)
         err.seek(0)
         events = sitl_events(err.read())
         err.close()

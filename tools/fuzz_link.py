@@ -4,7 +4,7 @@
                               [--mission table_4_2] [--seed 1]
 
 Starts a SITL and a real ``offboard fly`` process with a relay between them
-(``tests/udp_relay.py``): the SITL sends to the relay, the relay forwards
+(``tools/udp_relay.py``): the SITL sends to the relay, the relay forwards
 both ways and injects hostile datagrams (``tools/hostile.py``, every kind in
 equal shares) toward the runner *and* toward the SITL from the address
 each of them believes is its peer, so nothing is filtered by address and
@@ -30,25 +30,15 @@ import sys
 import tempfile
 import threading
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the relay and the process helpers
+from hostile import HostileDatagrams
+from ports import free_udp_port
+from udp_relay import Relay
 
-from hostile import HostileDatagrams  # noqa: E402
-from processes import stop  # noqa: E402
-from udp_relay import Relay  # noqa: E402
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 
 TRACKING_RMS_BOUND_M = 0.03
 """The clean flight tests' bound on the mission's tracking RMS (tests/test_fly.py)."""
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _inject(relay: Relay, rate: float, seed: int, stop_evt: threading.Event,
@@ -82,17 +72,16 @@ def main() -> int:
     p.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
 
-    runner_port = _free_port()
+    runner_port = free_udp_port()
     relay = Relay(runner_port)
     fly_cmd = [sys.executable, "-m", "offboard", "fly", a.mission, "--connect",
                f"udpin:127.0.0.1:{runner_port}", "--json"]  # fmt: skip
-    sitl_cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link",
-                f"udpout:127.0.0.1:{relay.port}", "--speed", str(a.speed),
-                "--start", "-1", "-1", "0", "--seed", str(a.seed)]  # fmt: skip
     sitl_err = tempfile.TemporaryFile(mode="w+")
     fly = subprocess.Popen(fly_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)  # fmt: skip
-    sitl = subprocess.Popen(sitl_cmd, stderr=sitl_err, text=True)
+    sitl = start_sitl([f"udpout:127.0.0.1:{relay.port}"], [(-1.0, -1.0, 0.0)],
+                      stderr=sitl_err, stdout=None, profile=DEMO_PROFILE,
+                      speed=a.speed, seed=a.seed)  # fmt: skip
     stop_evt = threading.Event()
     counts: dict = {}
     args = (relay, a.rate, a.seed, stop_evt, counts)
@@ -113,8 +102,8 @@ def main() -> int:
         sitl_alive = sitl.poll() is None
     finally:
         stop_evt.set()
-        stop(fly)
-        stop(sitl)
+        stop_sitl(fly)
+        stop_sitl(sitl)
         relay.close()
     wall = time.monotonic() - t0
     try:

@@ -22,15 +22,12 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from offboard.replanning.target import follow_target_message  # noqa: E402
-from protocol.codec import Codec  # noqa: E402
-from protocol.link import UdpLink  # noqa: E402
+from offboard.replanning.target import follow_target_message
+from protocol.codec import Codec
+from protocol.link import UdpLink
 
 TARGET_COMPID = 1
 

@@ -2,10 +2,11 @@
 
 The demos, the benchmarks in ``tools/`` and the tests all fly against a
 real ``python -m sitl`` process over UDP on loopback; this builds its
-command line (one vehicle on ``--link``, or a fleet with ``--vehicles M
---links ...``), starts it and always stops it (SIGTERM, so it closes its
-socket and tlog; SIGKILL after ``timeout_s``). Nothing here imports
-``sitl``: the two meet on the wire only.
+command line (one vehicle on ``--link``, a fleet with ``--vehicles M
+--links ...``, or a fleet on one socket with ``--one-link``), starts it
+and always stops it (SIGTERM, so it closes its socket and tlog; SIGKILL
+after ``timeout_s``). Nothing here imports ``sitl``: the two meet on the
+wire only.
 """
 
 from __future__ import annotations
@@ -27,23 +28,31 @@ def sitl_command(
     speed: float = 1.0,
     seed: int | None = 1,
     extra: Sequence[str] = (),
+    one_link: bool = False,
 ) -> list[str]:
     """The ``python -m sitl`` command line for one vehicle per link.
 
     Args:
         links: a MAVLink URL per vehicle (``udpout:127.0.0.1:PORT`` sends to
-            a listening runner; ``udpin:...`` listens).
+            a listening runner; ``udpin:...`` listens); with ``one_link``
+            the one URL every vehicle shares.
         starts_world: where each vehicle starts, world m (x, y, z).
         profile: the SITL profile (``cf1-2014``, ``cf21``).
         speed: vehicle seconds per wall second.
         seed: the emulator's noise seed (None: its default).
         extra: further ``sitl`` flags, as given.
+        one_link: a fleet of ``len(starts_world)`` vehicles on one socket
+            (``--one-link``, messages routed by target system id).
     """
-    if len(links) != len(starts_world):
+    if one_link and len(links) != 1:
+        raise ValueError(f"{len(links)} links with one_link: expected one")
+    if not one_link and len(links) != len(starts_world):
         raise ValueError(f"{len(links)} links for {len(starts_world)} start positions")
     start = [f"{float(c):g}" for p in starts_world for c in p]
     cmd = [sys.executable, "-m", "sitl", "--profile", profile, "--speed", f"{speed:g}"]
-    if len(links) == 1:
+    if one_link:
+        cmd += ["--vehicles", str(len(starts_world)), "--one-link", "--link", links[0]]
+    elif len(links) == 1:
         cmd += ["--link", links[0]]
     else:
         cmd += ["--vehicles", str(len(links)), "--links", *links]

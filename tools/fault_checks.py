@@ -1,7 +1,9 @@
 """Reading what a faulted flight left behind: SITL log lines, tlogs, runner log.
 
-Shared by the fault tests and ``tools/fault_matrix.py``. Times are vehicle
-seconds since the SITL started unless said otherwise.
+Shared by the fault tests and ``tools/fault_matrix.py`` (imported as
+``fault_checks``: ``tools/`` is the tools' ``sys.path[0]`` and on pytest's
+``pythonpath``). Times are vehicle seconds since the SITL started unless
+said otherwise.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ def tlog_record_times(tlog: Path) -> np.ndarray:
     times = []
     while (msg := log.recv_match()) is not None:
         if msg.get_type() != "BAD_DATA":
-            times.append(msg._timestamp)
+            times.append(msg._timestamp)  # noqa: SLF001 - mavutil's, no accessor
     log.close()
     return np.array(times)
 

@@ -1,17 +1,21 @@
-"""Fly a mission with the real runner against a real SITL process on loopback."""
+"""Fly a mission with the real runner against a real SITL process on loopback.
+
+Shared by the flight tests and ``tools/fault_matrix.py``; imported as
+``fly_harness`` (``tools/`` is the tools' ``sys.path[0]`` and on pytest's
+``pythonpath``).
+"""
 
 from __future__ import annotations
 
-import socket
 import subprocess
-import sys
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from processes import stop
+from ports import free_udp_port
 
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.runner import FlyConfig, Runner
 
 SPEED = 3.0
@@ -35,12 +39,6 @@ class Flight:
         return thread, out
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @contextmanager
 def sitl_and_runner(
     mission: str,
@@ -50,7 +48,7 @@ def sitl_and_runner(
     sitl_stderr=subprocess.DEVNULL,
     **config,
 ) -> Iterator[Flight]:
-    """A cf1-2014 SITL on the mission's start and a runner for ``mission``.
+    """A cf1-2014 SITL (seed 1) on the mission's start and a runner for ``mission``.
 
     By default the runner listens and the SITL sends to it (PX4 style); with
     ``sitl_listens`` the SITL listens on the port and the runner sends.
@@ -59,7 +57,7 @@ def sitl_and_runner(
     """
     log: list[str] = []
     if sitl_listens:
-        port = _free_port()
+        port = free_udp_port()
         sitl_link = f"udpin:127.0.0.1:{port}"
         connect = f"udpout:127.0.0.1:{port}"
     else:
@@ -72,12 +70,11 @@ def sitl_and_runner(
             port = sitl_sends_to(port)
         sitl_link = f"udpout:127.0.0.1:{port}"
     start = runner.mission.start_position
-    cmd = [sys.executable, "-m", "sitl", "--profile", "cf1-2014", "--link", sitl_link,
-           "--speed", str(SPEED), "--start", str(start[0]), str(start[1]), "0",
-           "--seed", "1", *sitl_args]  # fmt: skip
-    sitl = subprocess.Popen(cmd, stderr=sitl_stderr)
+    sitl = start_sitl([sitl_link], [(start[0], start[1], 0.0)], stderr=sitl_stderr,
+                      stdout=None, profile=DEMO_PROFILE, speed=SPEED, seed=1,
+                      extra=sitl_args)  # fmt: skip
     try:
         yield Flight(runner, sitl, log)
     finally:
         runner.link.close()
-        stop(sitl)
+        stop_sitl(sitl)

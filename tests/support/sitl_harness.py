@@ -9,7 +9,6 @@ test fails.
 from __future__ import annotations
 
 import subprocess
-import sys
 import tempfile
 import time
 from collections import deque
@@ -18,14 +17,15 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import IO
 
-from processes import stop
-
+from offboard.demo.sitl_process import start_sitl, stop_sitl
 from protocol.codec import Codec, Received
 from protocol.enums import MavComponent
 from protocol.link import UdpLink
 from protocol.messages import CommandAck, CommandLong, Message
 
 GCS_SYSID, GCS_COMPID = 245, MavComponent.MISSION_PLANNER
+DEFAULT_PROFILE = "cf21"
+"""The profile ``python -m sitl`` flies without ``--profile``."""
 
 
 @dataclass
@@ -111,19 +111,23 @@ class Client:
 
 
 @contextmanager
-def running_sitl(*args: str, speed: float = 1.0) -> Iterator[Client]:
-    """A SITL process sending to a fresh loopback port, and our side of it."""
+def sitl_client(*args: str, speed: float = 1.0) -> Iterator[Client]:
+    """A default SITL (cf21 at the origin) sending to a fresh loopback port.
+
+    ``args`` are further ``sitl`` flags; yields our side of the link once the
+    vehicle has spoken.
+    """
     link = UdpLink("udpin:127.0.0.1:0", Codec(GCS_SYSID, GCS_COMPID))
     port = link.local_address[1]
-    cmd = [sys.executable, "-m", "sitl", "--link", f"udpout:127.0.0.1:{port}",
-           "--speed", str(speed), *args]  # fmt: skip
     log = tempfile.TemporaryFile(mode="w+")
-    process = subprocess.Popen(cmd, stderr=log, text=True)
+    process = start_sitl([f"udpout:127.0.0.1:{port}"], [(0.0, 0.0, 0.0)],
+                         profile=DEFAULT_PROFILE, speed=speed, seed=None,
+                         extra=args, stderr=log, stdout=None)  # fmt: skip
     try:
         client = Client(link, process, log)
         client.wait_for(object, timeout=10.0)  # the vehicle has spoken
         yield client
     finally:
-        stop(process)
+        stop_sitl(process)
         link.close()
         log.close()
