@@ -1,6 +1,11 @@
-"""Suite-wide check: no test leaves a child process running or a UDP port bound.
+"""Suite-wide checks: the unit tier starts no process; no test leaks one or a port.
 
-At start the pytest process makes itself a *child subreaper*
+A test not marked ``flight`` runs (setup, call, teardown) under
+`process_guard.ProcessGuard`: starting Python in a child fails it, naming
+the marker (``tests/support/process_guard.py`` says what is caught).
+
+No test leaves a child process running or a UDP port bound: at start the
+pytest process makes itself a *child subreaper*
 (``prctl(PR_SET_CHILD_SUBREAPER)``, Linux), so a grandchild whose parent
 died (a SITL started by a killed ``offboard fly``) is re-parented to pytest
 instead of to init and stays visible. At the end of the session every live
@@ -21,6 +26,7 @@ import time
 from pathlib import Path
 
 import pytest
+from process_guard import MARKER, guarded_phase
 
 PR_SET_CHILD_SUBREAPER = 36
 """prctl option number (linux/prctl.h)."""
@@ -33,6 +39,28 @@ def pytest_configure(config: pytest.Config) -> None:
         libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
     except (OSError, AttributeError):  # not Linux: direct children only
         pass
+
+
+def _is_flight(item: pytest.Item) -> bool:
+    return item.get_closest_marker(MARKER) is not None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item: pytest.Item):
+    """Fixtures of a unit test (module-scoped ones too) start no process."""
+    return (yield from guarded_phase(item.nodeid, _is_flight(item)))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item):
+    """A unit test starts no process."""
+    return (yield from guarded_phase(item.nodeid, _is_flight(item)))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None):
+    """Nor does its teardown."""
+    return (yield from guarded_phase(item.nodeid, _is_flight(item)))
 
 
 def _children(pid: int) -> dict[int, tuple[str, str]]:

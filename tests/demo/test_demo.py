@@ -1,0 +1,88 @@
+"""The one-command demo, and recordings of real flights that are cut short."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from ports import free_udp_port
+
+import offboard
+from offboard.demo import run_demo
+from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
+from offboard.flight.runner import FlyConfig
+from offboard.flight_plan import with_margins
+from offboard.recording import read_recording, verify_recording
+
+pytestmark = [pytest.mark.flight, pytest.mark.timeout(180)]
+
+
+def test_demo_end_to_end(tmp_path):
+    """Files exist, the recording verifies, plan and flight read back right."""
+    outcome, files = run_demo(tmp_path, "table_4_2", speed=2.0, progress=lambda _: None)
+    assert outcome.value == "completed"
+    for name in ("flight.rrd", "flight.tlog", "summary.txt", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    figures = sorted((tmp_path / "figures").glob("*.png"))
+    assert len(figures) >= 4 and all(f in files for f in figures)
+    ok, text = verify_recording(tmp_path / "flight.rrd")
+    assert ok, text
+    rec = read_recording(tmp_path / "flight.rrd")
+    mission = offboard.load_mission("table_4_2")
+    c = FlyConfig(mission="table_4_2")  # the demo flies the runner's defaults
+    margins = (c.thrust_margin, np.radians(c.tilt_margin_deg), c.jerk_max)
+    flown_plan = offboard.plan(with_margins(mission, *margins))
+    mission_seg = next(s for s in rec.segments if s.name == "mission")
+    in_mission = (rec.planned_t >= mission_seg.start_s - 1e-9) & (
+        rec.planned_t <= mission_seg.end_s + 1e-9
+    )
+    np.testing.assert_allclose(rec.planned_position[in_mission], flown_plan.position,
+                               atol=1e-6)  # fmt: skip
+    hold = next(s for s in rec.segments if s.name == "hold")
+    at_end = np.flatnonzero(rec.flown_t <= hold.end_s)[-1]
+    assert np.linalg.norm(rec.flown_position[at_end] - mission.final_position) < 0.05
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcome"] == "completed"
+    assert rec.outcome is not None and rec.outcome["outcome"] == "completed"
+
+
+def _fly_process(tmp_path, port: int) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "offboard", "fly", "table_4_2",
+           "--connect", f"udpin:127.0.0.1:{port}", "--record",
+           str(tmp_path / "f.rrd"), "--json"]  # fmt: skip
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+
+
+def _sitl(port: int) -> subprocess.Popen:
+    return start_sitl([f"udpout:127.0.0.1:{port}"], [(-1.0, -1.0, 0.0)],
+                      stdout=None, profile=DEMO_PROFILE, speed=2.0,
+                      seed=None)  # fmt: skip
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
+    """SIGTERM lands first and closes the file; SIGKILL leaves it readable."""
+    port = free_udp_port()
+    fly = _fly_process(tmp_path, port)
+    sitl = _sitl(port)
+    try:
+        time.sleep(6.0)  # about 12 s of vehicle time: into the mission
+        os.kill(fly.pid, sig)
+        fly.wait(timeout=60)
+    finally:
+        stop_sitl(fly)
+        stop_sitl(sitl)
+    rec = read_recording(tmp_path / "f.rrd")
+    assert len(rec.flown_t) > 100 and len(rec.planned_t) > 20
+    if sig == signal.SIGTERM:
+        assert fly.returncode == 130  # interrupted, after landing
+        assert verify_recording(tmp_path / "f.rrd")[0]
+        assert rec.outcome is not None and rec.outcome["outcome"] == "interrupted"
+    else:
+        assert fly.returncode == -signal.SIGKILL
+        assert rec.outcome is None  # killed before it could say how it ended

@@ -1,0 +1,95 @@
+"""offboard fly against the SITL over real UDP, in accelerated mode."""
+
+import math
+import time
+
+import pytest
+from fly_harness import SPEED, sitl_and_runner
+
+from protocol.codec import Codec
+from protocol.enums import MavCmd
+from protocol.link import UdpLink
+from protocol.messages import CommandLong
+from protocol.modes import BaseMode, Px4AutoSubMode, Px4MainMode
+
+pytestmark = pytest.mark.timeout(120)
+
+
+@pytest.mark.flight
+@pytest.mark.parametrize("mission", ["table_4_2", "table_4_3"])
+def test_thesis_missions_fly_from_the_ground_and_back(mission):
+    """Take-off, mission, hold, landing, disarm; lands within 5 cm of the goal."""
+    with sitl_and_runner(mission) as flight:
+        summary = flight.runner.run().to_json()
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
+    assert summary["final_error_m"] < 0.05
+    assert summary["tracking_rms_m"] < 0.03  # the bench: 1.5-1.9 cm with impairments
+    assert summary["tracking_max_m"] < 0.06
+    assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
+    assert summary["loop"]["rate_hz"] == pytest.approx(100, rel=0.05)
+    assert math.isfinite(summary["flight_time_s"])
+
+
+@pytest.mark.flight
+def test_telemetry_loss_ends_the_flight():
+    """The vehicle goes silent mid-flight: TELEMETRY_LOST within 0.5 s."""
+    with sitl_and_runner("table_4_2") as flight:
+        thread, out = flight.run_in_thread()
+        while not any(" s mission " in line for line in flight.log):
+            time.sleep(0.01)
+            assert thread.is_alive()
+        flight.sitl.kill()
+        killed = time.monotonic()
+        thread.join(timeout=10)
+        assert time.monotonic() - killed < 1.0  # wall time, whatever the speed
+    assert out["outcome"] == "telemetry_lost"
+    silence = float(out["reason"].split("for ")[1].split(" s")[0])
+    assert 0.5 <= silence < 0.5 + 0.1 * SPEED  # vehicle s: the limit, one tick late
+
+
+@pytest.mark.flight
+def test_offboard_loss_ends_the_flight():
+    """Someone switches the vehicle to HOLD mid-flight: OFFBOARD_LOST."""
+    with sitl_and_runner("table_4_2", sitl_listens=True) as flight:
+        thread, out = flight.run_in_thread()
+        while not any(" s mission " in line for line in flight.log):
+            time.sleep(0.01)
+            assert thread.is_alive()
+        port = int(flight.runner.config.connect.rsplit(":", 1)[1])
+        with UdpLink(f"udpout:127.0.0.1:{port}", Codec(200, 190)) as pilot:
+            hold = CommandLong(target_system=1, target_component=1,
+                               command=MavCmd.DO_SET_MODE,
+                               param1=BaseMode.CUSTOM_MODE_ENABLED,
+                               param2=Px4MainMode.AUTO,
+                               param3=Px4AutoSubMode.LOITER)  # fmt: skip
+            pilot.send(hold)
+        thread.join(timeout=10)
+    assert out["outcome"] == "offboard_lost"
+    assert "AUTO.LOITER" in out["reason"]
+
+
+@pytest.mark.flight
+def test_ctrl_c_in_flight_lands_before_exiting():
+    """Stop requested mid-mission: a landing is planned and flown, then disarm."""
+    with sitl_and_runner("table_4_2") as flight:
+        thread, out = flight.run_in_thread()
+        while not any(" s mission " in line for line in flight.log):
+            time.sleep(0.01)
+            assert thread.is_alive()
+        flight.runner.stop.set()
+        thread.join(timeout=30)
+    assert out["outcome"] == "interrupted"
+    assert "landed and disarmed" in out["reason"]
+    assert any("interrupted: landing" in line for line in flight.log)
+    assert math.isfinite(out["flight_time_s"])
+
+
+def test_no_vehicle_is_a_named_outcome():
+    """Nobody answers: NO_VEHICLE after the connect deadline."""
+    from offboard.flight.runner import FlyConfig, Runner
+
+    runner = Runner(FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0",
+                              connect_timeout_s=0.5))  # fmt: skip
+    summary = runner.run().to_json()
+    assert summary["outcome"] == "no_vehicle"
