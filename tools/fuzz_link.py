@@ -38,7 +38,8 @@ from udp_relay import Relay
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 
 TRACKING_RMS_BOUND_M = 0.03
-"""The clean flight tests' bound on the mission's tracking RMS (tests/test_fly.py)."""
+"""The clean flight tests' bound on the mission's tracking RMS
+(tests/flight/test_fly.py)."""
 
 
 def _inject(relay: Relay, rate: float, seed: int, stop_evt: threading.Event,
