@@ -35,6 +35,7 @@ from offboard.guidance.thrust_map import load_thrust_map
 from offboard.mission.file import load_mission
 from offboard.planning import plan
 from protocol.codec import Codec
+from protocol.enums import MavComponent
 from protocol.messages import SetAttitudeTarget
 
 
@@ -69,7 +70,8 @@ def tick_cost(mission_name: str, ticks: int = 2000) -> tuple[float, float]:
         sp = guidance.step(t, Reference(pos, vel, u, "mission"), est, 0.0)
         observer.predict(t, sp.u_world + mission.gravity)
         codec.encode(SetAttitudeTarget(
-            time_boot_ms=int(t * 1000), target_system=1, target_component=1,
+            time_boot_ms=int(t * 1000), target_system=1,
+            target_component=MavComponent.AUTOPILOT,
             type_mask=sp.type_mask, q_ned_frd=tuple(map(float, sp.q_ned_frd)),
             thrust=float(sp.thrust),
         ))  # fmt: skip

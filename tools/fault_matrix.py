@@ -38,8 +38,10 @@ from ports import free_udp_port
 from udp_relay import Relay
 
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
-from offboard.flight.runner import FlyConfig, Runner
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 from offboard.recording import read_recording
+from protocol.signing import write_signing_key
 
 
 @dataclass
@@ -232,8 +234,6 @@ def sitl_killed_row() -> Row:
 
 def signing_row(tmp: Path) -> Row:
     """Runner signed with the wrong key: the vehicle hears nothing it accepts."""
-    from protocol.signing import write_signing_key
-
     good, bad = tmp / "good.key", tmp / "bad.key"
     write_signing_key(good)
     write_signing_key(bad)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from ports import free_udp_port
 
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
-from offboard.flight.runner import FlyConfig, Runner
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 
 SPEED = 3.0
 """Vehicle time runs this many times faster than wall time in these tests."""

@@ -23,8 +23,9 @@ from pathlib import Path
 
 from offboard.demo.outputs import write_summary
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
+from offboard.flight.config import FlyConfig
 from offboard.flight.outcome import Outcome
-from offboard.flight.runner import FlyConfig, Runner
+from offboard.flight.runner import Runner
 from offboard.recording.report import render_report
 
 

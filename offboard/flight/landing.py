@@ -16,7 +16,7 @@ import numpy as np
 
 from offboard.flight_plan import FlightPlan, landing_from
 from offboard.mission.model import Mission
-from offboard.planning import InfeasibleMission
+from offboard.planning import PlanningError
 
 
 class LandingWorker:
@@ -24,7 +24,8 @@ class LandingWorker:
 
     Attributes:
         flight: the landing once planned (segments from ``start_ft`` on).
-        error: why it could not be planned, once that is known.
+        error: why it could not be planned, once that is known (infeasible,
+            a state the planner refuses, a solver failure).
     """
 
     def __init__(self, mission: Mission):
@@ -52,7 +53,13 @@ class LandingWorker:
         return self._thread is not None and not self._thread.is_alive()
 
     def _plan(self, position: np.ndarray, velocity: np.ndarray, ft: float) -> None:
+        """The thread: a landing, or why not (never an exception out of the thread).
+
+        A state the planner refuses (outside the room: a `MissionError`) or
+        a solver failure is an error like an infeasible landing: the
+        runner then ends the flight and the vehicle's failsafe lands it.
+        """
         try:
             self.flight = landing_from(self.mission, position, velocity, 0.0, ft)
-        except InfeasibleMission as exc:
+        except (PlanningError, ValueError) as exc:
             self.error = str(exc)

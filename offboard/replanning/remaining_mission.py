@@ -22,7 +22,7 @@ its own clock, t = 0 at ``ts``. World frame, SI units.
 
 Replanning from the exact planned state at a node time ``t_k`` of the plan
 with ``N - k`` steps gives the same grid, so the optimum is the plan's own
-tail (Bellman's principle of optimality; `tests/test_replanning.py`).
+tail (Bellman's principle of optimality; `tests/replanning/test_replanning.py`).
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ new plan's start state becomes the reference. The choices:
   in 0.4 s at 20 Hz with the default 0.25). The feed-forward part of the
   step, ``u_new(lead) - u_old(ts + lead)``, is small because the new plan
   solves nearly the old plan's tail problem (principle of optimality);
-  `tests/test_replanning.py` measures both parts.
+  `tests/replanning/test_replanning.py` measures both parts.
 
 The feed-forward itself is held continuous by the planner where the
 mission has a thrust-rate limit (``jerk_max``): the new plan's first u is

@@ -14,7 +14,7 @@ from ports import free_udp_port
 import offboard
 from offboard.demo import run_demo
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
-from offboard.flight.runner import FlyConfig
+from offboard.flight.config import FlyConfig
 from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
 

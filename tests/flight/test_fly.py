@@ -6,6 +6,8 @@ import time
 import pytest
 from fly_harness import SPEED, sitl_and_runner
 
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink
@@ -87,8 +89,6 @@ def test_ctrl_c_in_flight_lands_before_exiting():
 
 def test_no_vehicle_is_a_named_outcome():
     """Nobody answers: NO_VEHICLE after the connect deadline."""
-    from offboard.flight.runner import FlyConfig, Runner
-
     runner = Runner(FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0",
                               connect_timeout_s=0.5))  # fmt: skip
     summary = runner.run().to_json()

@@ -49,3 +49,12 @@ def test_the_landing_ends_on_the_ground_below_at_rest():
     end = flight.reference(flight.duration + 1.0)  # after the end: held
     np.testing.assert_allclose(end.position, [-0.4, 0.8, -FLARE_HEIGHT], atol=1e-9)
     assert end.velocity[2] < 0  # sinking into the ground until disarmed
+
+
+def test_a_state_the_planner_refuses_is_an_error_not_a_dead_thread():
+    """Outside the room (a MissionError inside the worker): error set, no flight."""
+    worker = LandingWorker(load_mission("table_4_2"))
+    worker.start(np.array([50.0, 0.0, 1.0]), np.zeros(3), 0.0)
+    wait_done(worker)
+    assert worker.flight is None
+    assert worker.error is not None and "[start].position" in worker.error

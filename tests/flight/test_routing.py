@@ -18,7 +18,8 @@ from fly_harness import SPEED
 from ports import free_udp_port
 
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
-from offboard.flight.runner import FlyConfig, Runner
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(90)]
 

@@ -17,7 +17,8 @@ from ports import free_udp_port
 from pymavlink import mavutil
 
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
-from offboard.flight.runner import FlyConfig, Runner
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 from offboard.guidance.thrust_map import load_thrust_map
 from protocol.enums import MavCmd
 

@@ -6,12 +6,17 @@ import time
 
 import numpy as np
 import pytest
+from pymavlink.dialects.v20 import common
 
+from offboard.cli.fly import replan_settings
+from offboard.cli.main import build_parser
+from offboard.errors import InputError
 from offboard.flight_plan import with_margins
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.mission.file import load_mission
 from offboard.mission.model import TimeMode
 from offboard.planning import plan
+from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
 from offboard.replanning import (
     Arrival,
     Replanner,
@@ -19,6 +24,8 @@ from offboard.replanning import (
     remaining_mission,
     splice_start,
 )
+from offboard.replanning.target import follow_target_message, target_from_message
+from protocol.codec import Codec
 
 
 @pytest.fixture(scope="module")
@@ -230,9 +237,6 @@ def test_qp_backend_replans_warm_started(flown):
 
 
 def test_fly_flags_make_the_replan_settings():
-    from offboard.cli.fly import replan_settings
-    from offboard.cli.main import build_parser
-    from offboard.errors import InputError
 
     args = build_parser().parse_args(["fly", "table_4_2", "--replan"])
     s = replan_settings(args)
@@ -252,11 +256,6 @@ def test_fly_flags_make_the_replan_settings():
 
 def test_follow_target_local_convention_on_the_wire():
     """lat/lon carry local NED north/east in mm, alt is up: read by pymavlink too."""
-    from pymavlink.dialects.v20 import common
-
-    from offboard.replanning.target import follow_target_message, target_from_message
-    from protocol.codec import Codec
-
     pos, vel = np.array([1.234, -0.5, 1.7]), np.array([0.3, 0.1, -0.05])  # world ENU
     frame = Codec(42, 1).encode(follow_target_message(1500, pos, vel))
     theirs = common.MAVLink(None).parse_char(frame)
@@ -276,7 +275,6 @@ def test_follow_target_local_convention_on_the_wire():
 
 
 def test_accepted_replans_are_in_the_recording(tmp_path, flown):
-    from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
 
     m, p = flown
     r = _replanner(m, p)
