@@ -4,6 +4,8 @@
          [--mocap-rate HZ] [--mocap-noise M] [--signing-key FILE] [--tlog FILE]
          [--loss P] [--latency S] [--jitter S] [--duplicate P] [--reorder P]
          [--outage T1:T2 ...] [--mocap-outage T1:T2 ...]   (sitl.fault_cli)
+         [--no-mocap] [--estimate-noise M] [--estimate-latency S]
+                                               (sitl.physics.estimate)
 
 It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
 socket and the tlog) and logs one line per state change to stderr.
@@ -12,6 +14,7 @@ socket and the tlog) and logs one line per state change to stderr.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import sys
 import threading
@@ -24,8 +27,9 @@ from sitl.fault_cli import (
     impairment_from_args,
     mocap_outages_from_args,
 )
-from sitl.fleet import Fleet
+from sitl.fleet import Fleet, FleetConfig
 from sitl.fleet_cli import add_fleet_arguments, fleet_config_from_args
+from sitl.physics.estimate import add_estimate_arguments, estimate_from_args
 from sitl.physics.mocap import MocapConfig
 from sitl.physics.wind import add_wind_arguments, wind_from_args
 from sitl.profile import ProfileError, profile_names
@@ -84,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_fault_arguments(p)
     add_fleet_arguments(p)
     add_wind_arguments(p)
+    add_estimate_arguments(p)
     return p  # fmt: skip
 
 
@@ -101,6 +106,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
             latency_s=a.mocap_latency,
             dropout_p=a.mocap_dropout,
             outages=mocap_outages_from_args(a),
+            enabled=not a.no_mocap,
         ),
         attitude_noise_rad=a.attitude_noise,
         server=ServerConfig(system_id=a.sysid),
@@ -111,7 +117,14 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         seed=a.seed,
         link_impairment=impairment_from_args(a),
         wind=wind_from_args(a),
+        estimate=estimate_from_args(a),
     )
+
+
+def with_own_estimate(config: FleetConfig, a: argparse.Namespace) -> FleetConfig:
+    """A fleet's config with ``--no-mocap`` and the estimate's noise and latency."""
+    mocap = dataclasses.replace(config.mocap, enabled=not a.no_mocap)
+    return dataclasses.replace(config, mocap=mocap, estimate=estimate_from_args(a))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.vehicles > 1:
-            sitl = Fleet(fleet_config_from_args(args))
+            sitl = Fleet(with_own_estimate(fleet_config_from_args(args), args))
         else:
             sitl = Sitl(config_from_args(args))
     except (ValueError, ProtocolError, ProfileError, OSError) as exc:

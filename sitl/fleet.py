@@ -40,6 +40,7 @@ from protocol.messages import StatusText
 from protocol.signing import SigningConfig, load_signing_key
 from sitl.clock import VehicleClock
 from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
+from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.profile import load_profile
 from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
@@ -67,6 +68,8 @@ class FleetConfig:
     """All vehicles on the first vehicle's link (see the module docstring)."""
     contact_radius_m: float = DEFAULT_RADIUS_M
     mocap: MocapConfig = field(default_factory=MocapConfig)
+    estimate: EstimateConfig = field(default_factory=EstimateConfig)
+    """Every vehicle's own estimate (`sitl.physics.estimate`)."""
     signing_key: Path | None = None
     duration_s: float = float("inf")
     seed: int | None = None
@@ -95,9 +98,13 @@ class _Member:
     ):
         seed = None if config.seed is None else config.seed + index
         self.spec = spec
-        self.vehicle = Vehicle(load_profile(spec.profile), spec.start_world, seed=seed)
+        self.vehicle = v = Vehicle(
+            load_profile(spec.profile), spec.start_world, seed=seed
+        )
+        self.estimate = StateEstimate(config.estimate, seed=seed)
+        self.estimate.observe(v.t, v.position_world, v.velocity_world)
         self.server = VehicleServer(
-            self.vehicle, ServerConfig(system_id=spec.system_id)
+            self.vehicle, ServerConfig(system_id=spec.system_id), self.estimate
         )
         self.mocap = Mocap(config.mocap, seed=seed)
         ids = self.server.config
@@ -177,6 +184,7 @@ class Fleet:
 
     def _events(self, m: _Member, now: float) -> None:
         v, server, mocap = m.vehicle, m.server, m.mocap
+        m.estimate.observe(now, v.position_world, v.velocity_world)
         mocap.observe(now, v.position_world)
         for sample in mocap.poll(now):
             m.send([server.mocap_message(sample.t_sample, sample.position_world)])

@@ -27,6 +27,7 @@ from protocol.tlog import TlogWriter
 from sitl.clock import VehicleClock
 from sitl.link.impaired_link import ImpairedLink
 from sitl.link.impairment import ImpairmentConfig
+from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.physics.wind import WindModel
 from sitl.profile import load_profile
@@ -57,6 +58,8 @@ class SitlConfig:
     """Loss, latency, ... of the emulator's own link, both ways (vehicle s)."""
     wind: WindModel = field(default_factory=WindModel)
     """Steady wind and gusts (`sitl.physics.wind`)."""
+    estimate: EstimateConfig = field(default_factory=EstimateConfig)
+    """The vehicle's own estimate's noise and latency (`sitl.physics.estimate`)."""
 
 
 def _log(t: float, text: str) -> None:
@@ -74,7 +77,11 @@ class Sitl:
             seed=config.seed,
             attitude_noise_rad=config.attitude_noise_rad,
         )
-        self.server = VehicleServer(self.vehicle, config.server)
+        v = self.vehicle
+        self.estimate = StateEstimate(config.estimate, seed=config.seed)
+        """The vehicle's own estimate: every protocol reports this one."""
+        self.estimate.observe(v.t, v.position_world, v.velocity_world)
+        self.server = VehicleServer(self.vehicle, config.server, self.estimate)
         self.mocap = Mocap(config.mocap, seed=config.seed)
         signing = None
         if config.signing_key is not None:
@@ -118,6 +125,7 @@ class Sitl:
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - v.t) / v.DT)))
             v.step(ticks, wind.force_world(v.t, v.velocity_world))
             now = v.t
+            self.estimate.observe(now, v.position_world, v.velocity_world)
             mocap.observe(now, v.position_world)
             for sample in mocap.poll(now):
                 self._send(

@@ -6,10 +6,14 @@ of vehicle time, Gaussian noise of ``noise_m`` (per axis) is added, and the
 sample is delivered ``latency_s`` later. A sample is lost with probability
 ``dropout_p``, and every sample taken inside a scripted outage window
 ``(start, end)`` is lost too (a marker occlusion or a camera dropout).
+With ``enabled`` false there is no motion capture at all (``sitl
+--no-mocap``): no sample is ever taken, as on a PX4 vehicle whose
+guidance reads only the vehicle's own estimate (`sitl.physics.estimate`).
 """
 
 from __future__ import annotations
 
+import math
 import random
 from collections import deque
 from dataclasses import dataclass
@@ -24,6 +28,7 @@ class MocapConfig:
     latency_s: float = 0.0
     dropout_p: float = 0.0
     outages: tuple[tuple[float, float], ...] = ()
+    enabled: bool = True
 
     def __post_init__(self) -> None:
         checks = [
@@ -58,7 +63,9 @@ class Mocap:
 
     @property
     def next_sample_t(self) -> float:
-        """Vehicle time of the next sample or delivery, s."""
+        """Vehicle time of the next sample or delivery, s (inf: never)."""
+        if not self.config.enabled:
+            return math.inf
         if self._in_flight:
             return min(self._next_t, self._in_flight[0][0])
         return self._next_t
@@ -69,7 +76,7 @@ class Mocap:
 
     def observe(self, t: float, position_world: tuple[float, float, float]) -> None:
         """Offer the true position at vehicle time ``t``; samples when due."""
-        if t + 1e-12 < self._next_t:
+        if not self.config.enabled or t + 1e-12 < self._next_t:
             return
         period = 1.0 / self.config.rate_hz
         self._next_t = max(self._next_t + period, t - period / 2)

@@ -10,6 +10,12 @@ timeouts (``COM_*``) can be set.
 
 Names follow the firmware's parameter groups where one exists
 (``pid_rate.roll_kp`` -> ``RATE_ROLL_KP``); MAVLink allows 16 characters.
+Three carry PX4's names, so that guidance written for a PX4 vehicle reads
+them as it would there (``offboard fly --vehicle px4``): ``MPC_THR_HOVER``,
+the normalized thrust that holds the vehicle's weight (its hover command,
+m g through its own thrust map, over the 60000 of full thrust,
+`protocol.thrust`), and ``MC_ROLL_P`` / ``MC_PITCH_P``, the angle loops'
+proportional gains (1/s: deg/s per deg, as rad/s per rad in PX4).
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator
 
+from protocol.thrust import LEGACY_THRUST_FULL
+from sitl.firmware.thrust_map import hover_command
 from sitl.profile import PidGains, Profile
 from sitl.px4.state_machine import FailsafeConfig
 
@@ -62,7 +70,23 @@ def profile_params(profile: Profile) -> dict[str, float]:
         ("ATT_YAW", c.yaw_angle),
     ):
         table.update(_pid(prefix, gains))
-    return table
+    return table | px4_params(profile)
+
+
+def px4_params(profile: Profile) -> dict[str, float]:
+    """The parameters under PX4's names: hover thrust and the angle P gains.
+
+    Returns:
+        ``MPC_THR_HOVER`` (normalized thrust in (0, 1]: the hover command
+        over `protocol.thrust.LEGACY_THRUST_FULL`; cf1-2014 about 0.748,
+        cf21 about 0.637), ``MC_ROLL_P`` and ``MC_PITCH_P`` (1/s).
+    """
+    c = profile.controller
+    return {
+        "MPC_THR_HOVER": hover_command(profile) / LEGACY_THRUST_FULL,
+        "MC_ROLL_P": c.roll_angle.kp,
+        "MC_PITCH_P": c.pitch_angle.kp,
+    }
 
 
 class ParamTable:

@@ -7,7 +7,9 @@ a PX4 quadrotor to ground stations and SDKs (``shared/notes/mavlink.md``
 implement, addressed to the requester), arming and PX4 modes through
 `sitl.px4.state_machine`, the parameter protocol, PING and TIMESYNC replies, an
 empty mission list, a NAK for every file-transfer request, and the
-telemetry streams of `sitl.px4.telemetry`.
+telemetry streams of `sitl.px4.telemetry`. LOCAL_POSITION_NED is the
+vehicle's own estimate when one is given (`sitl.physics.estimate`: the
+true state late and noisy), else the true state.
 
 Attitude targets are validated by `sitl.px4.setpoint_bridge`; a rejected one
 is counted, answered with a (rate-limited) STATUSTEXT, and never reaches
@@ -55,6 +57,7 @@ from protocol.messages import (
     Unknown,
 )
 from sitl.firmware.commander import CommanderState, LegacySetpoint
+from sitl.physics.estimate import StateEstimate
 from sitl.px4 import autopilot, telemetry
 from sitl.px4.params import ParamTable
 from sitl.px4.setpoint_bridge import AttitudeTarget, SetpointRejected, legacy_setpoint
@@ -124,9 +127,16 @@ class Outgoing:
 class VehicleServer:
     """Answers, control and telemetry of one emulated vehicle."""
 
-    def __init__(self, vehicle: Vehicle, config: ServerConfig = ServerConfig()):
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        config: ServerConfig = ServerConfig(),
+        estimate: StateEstimate | None = None,
+    ):
+        """Serve ``vehicle``; LOCAL_POSITION_NED from ``estimate`` if given."""
         self.vehicle = vehicle
         self.config = config
+        self.estimate = estimate
         self.sm = StateMachine(config.failsafe)
         self.params = ParamTable(vehicle.profile, config.failsafe)
         self.rejected: Counter[str] = Counter()
@@ -434,6 +444,8 @@ class VehicleServer:
             return telemetry.battery_status()
         if name == "HOME_POSITION":
             return telemetry.home_position(self._home)
+        if name == "LOCAL_POSITION_NED" and self.estimate is not None:
+            return telemetry.estimated_position(self.estimate.at(s.t))
         return _SNAPSHOT_STREAMS[name](s)
 
     def _armable(self) -> bool:

@@ -37,6 +37,7 @@ from protocol.modes import LandedState, MavState, base_mode_for, px4_custom_mode
 from protocol.modes import Px4AutoSubMode as Sub
 from protocol.modes import Px4MainMode as Main
 from protocol.quaternion import euler_zyx_from_q
+from sitl.physics.estimate import EstimateSample
 from sitl.px4.state_machine import Mode
 
 SENSORS = int(
@@ -141,6 +142,15 @@ def local_position(s: Snapshot) -> LocalPositionNed:
         time_boot_ms=ms(s.t),
         pos_ned=tuple(map(float, ned_from_world(s.position_world))),
         vel_ned=tuple(map(float, ned_from_world(s.velocity_world))),
+    )
+
+
+def estimated_position(sample: EstimateSample) -> LocalPositionNed:
+    """The vehicle's own estimate (`sitl.physics.estimate`), stamped by its time."""
+    return LocalPositionNed(
+        time_boot_ms=ms(sample.t_sample),
+        pos_ned=tuple(map(float, ned_from_world(sample.position_world))),
+        vel_ned=tuple(map(float, ned_from_world(sample.velocity_world))),
     )
 
 
