@@ -6,6 +6,7 @@
          [--outage T1:T2 ...] [--mocap-outage T1:T2 ...]   (sitl.fault_cli)
          [--no-mocap] [--estimate-noise M] [--estimate-latency S]
                                                (sitl.physics.estimate)
+         [--crtp udp:HOST:PORT]   (CRTP too, sitl.crtp; --link none: CRTP only)
 
 It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
 socket and the tlog) and logs one line per state change to stderr.
@@ -22,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from protocol.errors import ProtocolError
+from sitl.crtp.no_mavlink import NONE_URL
 from sitl.fault_cli import (
     add_fault_arguments,
     impairment_from_args,
@@ -44,7 +46,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--link",
         default="udpout:127.0.0.1:14540",
-        help="udpout:HOST:PORT (send to a listener) or udpin:HOST:PORT",
+        help="udpout:HOST:PORT (send to a listener) or udpin:HOST:PORT; "
+        "none: no MAVLink (CRTP only, with --crtp)",
+    )
+    p.add_argument(
+        "--crtp",
+        metavar="udp:HOST:PORT",
+        help="also serve CRTP, the Crazyflie's own protocol, for cflib "
+        "(udp://HOST:PORT); with --vehicles M, vehicle k on PORT + k - 1",
     )
     p.add_argument(
         "--speed",
@@ -96,6 +105,8 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
     """The run configuration from parsed arguments."""
     if len(a.start) != 3:
         raise ValueError(f"--start {a.start}: expected X Y Z")
+    if a.link == NONE_URL and not a.crtp:
+        raise ValueError("--link none: expected --crtp (the vehicle must speak)")
     return SitlConfig(
         profile=a.profile,
         link=a.link,
@@ -118,7 +129,15 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         link_impairment=impairment_from_args(a),
         wind=wind_from_args(a),
         estimate=estimate_from_args(a),
+        crtp=a.crtp,
     )
+
+
+def with_crtp(config: FleetConfig, a: argparse.Namespace) -> FleetConfig:
+    """A fleet's config with ``--crtp`` (a port per vehicle); no ``--link none``."""
+    if a.link == NONE_URL:
+        raise ValueError(f"--link none: not supported with --vehicles {a.vehicles}")
+    return dataclasses.replace(config, crtp=a.crtp)
 
 
 def with_own_estimate(config: FleetConfig, a: argparse.Namespace) -> FleetConfig:
@@ -132,7 +151,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.vehicles > 1:
-            sitl = Fleet(with_own_estimate(fleet_config_from_args(args), args))
+            config = with_own_estimate(fleet_config_from_args(args), args)
+            sitl = Fleet(with_crtp(config, args))
         else:
             sitl = Sitl(config_from_args(args))
     except (ValueError, ProtocolError, ProfileError, OSError) as exc:

@@ -18,6 +18,9 @@ Links, two layouts:
   MAVLink routing do. This is what a MAVLink router (MAVProxy) sees on
   its master link.
 
+CRTP (``crtp``, `sitl.crtp`): vehicle k (0-based) gets its own CRTP port,
+``crtp``'s port + k, as CrazySim numbers its drones (19850 + k).
+
 Contact: when two vehicles' centres come closer than ``contact_radius_m``
 both crash: the state machine is disarmed by force and the vehicle latches
 ``crashed`` (motors cut, the vehicle falls; arming is refused from then on),
@@ -39,6 +42,8 @@ from protocol.link import UdpLink
 from protocol.messages import StatusText
 from protocol.signing import SigningConfig, load_signing_key
 from sitl.clock import VehicleClock
+from sitl.crtp.endpoint import CrtpEndpoint
+from sitl.crtp.transport import offset_url
 from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
 from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
@@ -70,6 +75,8 @@ class FleetConfig:
     mocap: MocapConfig = field(default_factory=MocapConfig)
     estimate: EstimateConfig = field(default_factory=EstimateConfig)
     """Every vehicle's own estimate (`sitl.physics.estimate`)."""
+    crtp: str | None = None
+    """``udp:HOST:PORT``: CRTP too, vehicle k (0-based) on PORT + k."""
     signing_key: Path | None = None
     duration_s: float = float("inf")
     seed: int | None = None
@@ -111,6 +118,10 @@ class _Member:
         self.codec = Codec(ids.system_id, ids.component_id, signing)
         self.mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
         self.link = link or UdpLink(spec.link, self.codec)
+        self.crtp = None
+        if config.crtp is not None:
+            url = offset_url(config.crtp, index)
+            self.crtp = CrtpEndpoint(url, v, self.estimate.at)
 
     def send(self, out: list[Outgoing]) -> None:
         for o in out:
@@ -155,14 +166,17 @@ class Fleet:
 
     def poll(self, timeout_s: float) -> None:
         """Wait up to ``timeout_s`` on every link; hand each message to its vehicles."""
+        crtp = [m.crtp for m in self.members if m.crtp is not None]
         if timeout_s > 0:
-            select.select(self.links, [], [], timeout_s)
+            select.select([*self.links, *crtp], [], [], timeout_s)
         now = self.t
         for link in self.links:
             for rx in link.recv(0.0):
                 for m in self.members:
                     if m.link is link:
                         m.send(m.server.handle(rx, now))
+        for endpoint in crtp:
+            endpoint.poll(now)
 
     # ---- physics --------------------------------------------------------------
 
@@ -174,6 +188,8 @@ class Fleet:
             stop = until
             for m in members:
                 stop = min(stop, m.server.next_event(), m.mocap.next_sample_t)
+                if m.crtp is not None:
+                    stop = min(stop, m.crtp.next_event())
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - self.t) / dt)))
             for m in members:
                 m.vehicle.step(ticks)
@@ -188,6 +204,8 @@ class Fleet:
         mocap.observe(now, v.position_world)
         for sample in mocap.poll(now):
             m.send([server.mocap_message(sample.t_sample, sample.position_world)])
+        if m.crtp is not None:
+            m.crtp.push(now)
         if server.control_due(now):
             server.control(now)
             for event in server.take_events():
@@ -242,3 +260,6 @@ class Fleet:
         """Close every socket (idempotent)."""
         for link in self.links:
             link.close()
+        for m in self.members:
+            if m.crtp is not None:
+                m.crtp.close()

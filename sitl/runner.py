@@ -11,10 +11,17 @@ arrives. Vehicle time runs ``speed`` times faster than wall time.
 ``stop`` event in tests, or ``duration_s`` of vehicle time), and always
 closes the socket and the tlog. Refused input is reported as
 `sitl.px4.rejections` says (stderr and STATUSTEXT, a summary line at exit).
+
+With ``crtp`` the vehicle also speaks CRTP on its own UDP port
+(`sitl.crtp.endpoint`): the loop waits on both sockets, and stops stepping
+for every log sample due. With ``link = "none"`` it speaks CRTP only: no
+MAVLink socket, no PX4 state machine or control tick, and the motors
+enabled at boot, as a Crazyflie auto-arms.
 """
 
 from __future__ import annotations
 
+import select
 import sys
 import threading
 from dataclasses import dataclass, field
@@ -25,6 +32,8 @@ from protocol.link import UdpLink
 from protocol.signing import SigningConfig, load_signing_key
 from protocol.tlog import TlogWriter
 from sitl.clock import VehicleClock
+from sitl.crtp.endpoint import CrtpEndpoint
+from sitl.crtp.no_mavlink import NONE_URL, NoMavlinkLink
 from sitl.link.impaired_link import ImpairedLink
 from sitl.link.impairment import ImpairmentConfig
 from sitl.physics.estimate import EstimateConfig, StateEstimate
@@ -60,6 +69,8 @@ class SitlConfig:
     """Steady wind and gusts (`sitl.physics.wind`)."""
     estimate: EstimateConfig = field(default_factory=EstimateConfig)
     """The vehicle's own estimate's noise and latency (`sitl.physics.estimate`)."""
+    crtp: str | None = None
+    """``udp:HOST:PORT``: serve CRTP there too (`sitl.crtp`); None: MAVLink only."""
 
 
 def _log(t: float, text: str) -> None:
@@ -91,16 +102,36 @@ class Sitl:
         self._mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
         self._tlog = TlogWriter(config.tlog) if config.tlog else None
         self.link = self._open_link()
+        self.crtp = self._open_crtp()
         self.clock = VehicleClock(config.speed)
         self.rejections = RejectionLog()
         self._closed = False
 
-    def _open_link(self) -> UdpLink:
+    def _open_link(self) -> UdpLink | NoMavlinkLink:
         c = self.config
+        if c.link == NONE_URL:
+            self.vehicle.set_motors_enabled(True)  # no PX4 layer: a CF2 auto-arms
+            return NoMavlinkLink()
         if not c.link_impairment.active:
             return UdpLink(c.link, self._codec, self._tlog)
         return ImpairedLink(c.link, self._codec, self._tlog, c.link_impairment,
                             lambda: self.vehicle.t, c.seed)  # fmt: skip
+
+    def _open_crtp(self) -> CrtpEndpoint | None:
+        c = self.config
+        if c.crtp is None:
+            return None
+        try:
+            return CrtpEndpoint(c.crtp, self.vehicle, self.estimate.at,
+                                owns_motors=c.link == NONE_URL)  # fmt: skip
+        except (ValueError, OSError):
+            self.link.close()
+            raise
+
+    @property
+    def speaks_mavlink(self) -> bool:
+        """False with ``link = "none"`` (CRTP only)."""
+        return self.config.link != NONE_URL
 
     def _send(self, out: list[Outgoing]) -> None:
         for o in out:
@@ -109,10 +140,19 @@ class Sitl:
     def receive(self, timeout_s: float) -> None:
         """Handle what arrives within ``timeout_s`` wall s; report new refusals."""
         now = self.vehicle.t
+        crtp = self.crtp
+        if crtp is not None and timeout_s > 0:  # wait on both sockets
+            mavlink = [self.link] if self.speaks_mavlink else []
+            select.select([*mavlink, crtp], [], [], timeout_s)
+            timeout_s = 0.0
         for rx in self.link.recv(timeout_s):
             self._send(self.server.handle(rx, now))
+        if crtp is not None:
+            crtp.poll(now)
+        crtp_rejected = [] if crtp is None else [crtp.rejected]
         for text in self.rejections.update(now, self._codec.rejected,
-                                           self.server.rejected):  # fmt: skip
+                                           self.server.rejected,
+                                           *crtp_rejected):  # fmt: skip
             _log(now, text)
             self._send(self.server.status_text(now, text.split(":")[0], text))
 
@@ -121,7 +161,11 @@ class Sitl:
         v, server, mocap = self.vehicle, self.server, self.mocap
         wind = self.config.wind
         while v.t + 5e-4 < until:
-            stop = min(until, server.next_event(), mocap.next_sample_t)
+            stop = min(until, mocap.next_sample_t)
+            if self.speaks_mavlink:
+                stop = min(stop, server.next_event())
+            if self.crtp is not None:
+                stop = min(stop, self.crtp.next_event())
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - v.t) / v.DT)))
             v.step(ticks, wind.force_world(v.t, v.velocity_world))
             now = v.t
@@ -131,6 +175,10 @@ class Sitl:
                 self._send(
                     [server.mocap_message(sample.t_sample, sample.position_world)]
                 )
+            if self.crtp is not None:
+                self.crtp.push(now)
+            if not self.speaks_mavlink:
+                continue
             if server.control_due(now):
                 server.control(now)
                 for event in server.take_events():
@@ -139,7 +187,8 @@ class Sitl:
 
     def run(self, stop: threading.Event | None = None) -> None:
         """Run until ``stop`` is set or ``duration_s`` of vehicle time has passed."""
-        _log(0.0, f"{self.vehicle.profile.name} on {self.config.link}"
+        crtp = f" and CRTP {self.config.crtp}" if self.config.crtp else ""
+        _log(0.0, f"{self.vehicle.profile.name} on {self.config.link}{crtp}"
                   f" at {self.config.speed:g}x")  # fmt: skip
         try:
             while (
@@ -169,6 +218,10 @@ class Sitl:
         if not self._closed:
             self._closed = True
             _log(self.vehicle.t, self.rejection_report())
+            if self.crtp is not None:
+                _log(self.vehicle.t, self.crtp.report())
         self.link.close()
+        if self.crtp is not None:
+            self.crtp.close()
         if self._tlog is not None:
             self._tlog.close()
