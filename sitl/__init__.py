@@ -1,4 +1,4 @@
-"""Software-in-the-loop Crazyflie emulator that speaks MAVLink.
+"""Software-in-the-loop Crazyflie emulator that speaks MAVLink (and CRTP).
 
 It shares nothing with ``offboard/`` but ``protocol/`` and the wire.
 
@@ -11,5 +11,6 @@ time) and ``profile`` (the shipped vehicles, ``profiles/*.toml``). Inside:
 - `sitl.firmware`: the emulated Crazyflie firmware;
 - `sitl.physics`: the rigid body, wind, contact and motion capture;
 - `sitl.px4`: the PX4-style MAVLink face (server, telemetry, modes);
+- `sitl.crtp`: the Crazyflie's own face, CRTP over UDP for cflib (``--crtp``);
 - `sitl.link`: the emulator's own impaired radio link.
 """
