@@ -8,7 +8,8 @@ One module per service, each pure (packets in, packets out): ``link``
 controller's real gains), ``commander`` (the legacy setpoint into the
 vehicle's commander, the one the MAVLink bridge feeds), ``localization``
 (external position and pose). ``server`` dispatches datagrams to them and
-counts what it refuses; ``transport`` is the one UDP socket, ``endpoint``
+counts what it refuses (``refusal``: a refusal that is still answered);
+``transport`` is the one UDP socket, ``endpoint``
 joins the two for the runner, and ``no_mavlink`` stands in for the
 MAVLink link when the vehicle speaks CRTP only (``--link none``).
 """
