@@ -17,6 +17,7 @@ from pathlib import Path
 from offboard.cli.common import EXIT_BAD_INPUT, print_error, stop_on_signals
 from offboard.errors import InputError
 from offboard.flight.config import FlyConfig
+from offboard.flight.position_source import PositionSource
 from offboard.flight.runner import Runner
 from offboard.guidance.attitude import YawMode
 from offboard.guidance.thrust_map import thrust_map_names
@@ -39,6 +40,13 @@ def add_fly_parser(sub) -> None:
         default="cf1-2014",
         choices=thrust_map_names(),
         help="the vehicle's thrust map",
+    )
+    f.add_argument(
+        "--position",
+        choices=[p.value for p in PositionSource],
+        default=PositionSource.AUTO.value,
+        help="position from motion capture, the vehicle's own estimate, or "
+        "mocap when it streams (auto)",
     )
     f.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
     f.add_argument("--sysid", type=int, help="the vehicle's system id")
@@ -124,6 +132,7 @@ def run_fly(args: argparse.Namespace) -> int:
         rate_hz=args.rate, sysid=args.sysid, tlog=args.tlog,
         signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
         record=args.record, viewer=args.viewer,
+        position=PositionSource(args.position),
     )  # fmt: skip
     stop = threading.Event()
     try:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from offboard.flight.position_source import PositionSource
 from offboard.guidance.attitude import YawMode
 from offboard.replanning.replanner import ReplanSettings
 
@@ -38,6 +39,7 @@ class FlyConfig:
     stale_limit_s: float = 0.5
     tracking_limit_m: float = 0.5
     start_tolerance_m: float = 0.3
+    position: PositionSource = PositionSource.AUTO  # offboard.flight.position_source
     replan: ReplanSettings | None = None  # None: no in-flight replanning
     target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.replanning.target)
     target_link: str = "udpin:0.0.0.0:14560"  # where FOLLOW_TARGET arrives

@@ -4,7 +4,10 @@ Phases, each with a deadline (vehicle seconds unless said otherwise):
 
 1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
    the first autopilot heard, or ``--sysid``.
-2. preflight: fresh telemetry, the estimator converged on motion capture,
+2. preflight: fresh telemetry, a position source chosen (``--position``,
+   `offboard.flight.position_source`: motion capture or the vehicle's own
+   estimate) and measured (rate, latency, noise: the estimator is tuned to
+   it, `offboard.guidance.source_tuning`), the estimator converged on it,
    and the vehicle on the ground below the mission's start (then a take-off
    is planned) or hovering near the start; the whole flight is planned.
    A vehicle found armed and in the air (a runner restarted mid-flight) is
@@ -17,7 +20,7 @@ Phases, each with a deadline (vehicle seconds unless said otherwise):
    then disarm.
 
 Faults in flight -- telemetry silent for ``telemetry_timeout_s``, no
-motion-capture fix for ``stale_limit_s``, the vehicle out of OFFBOARD, the
+position fix for ``stale_limit_s``, the vehicle out of OFFBOARD, the
 position error beyond ``tracking_limit_m`` -- end the flight with a named
 `Outcome`: the runner stops sending setpoints and sends one NAV_LAND, so
 the vehicle's own failsafe (its offboard-loss landing) takes over; the
@@ -42,6 +45,11 @@ from offboard.flight.config import FlyConfig
 from offboard.flight.landing import LandingWorker
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import FlightEnded, Outcome
+from offboard.flight.position_source import (
+    PositionFixes,
+    PositionSource,
+    source_of,
+)
 from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
 from offboard.flight.summary import FlightLog, FlightSummary
@@ -62,6 +70,7 @@ from offboard.flight_plan import (
     with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
+from offboard.guidance.source_tuning import measure_fixes, source_params
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.thrust_map import load_thrust_map
 from offboard.mission.file import load_mission, resolve_mission
@@ -74,6 +83,14 @@ from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink
 
+_TAKES = {
+    PositionSource.AUTO: "motion-capture ODOMETRY, else the vehicle's own estimate"
+    " (LOCAL_POSITION_NED, ODOMETRY)",
+    PositionSource.MOCAP: "motion-capture ODOMETRY (estimator type MOCAP)",
+    PositionSource.VEHICLE: "the vehicle's own estimate (LOCAL_POSITION_NED, "
+    "ODOMETRY of its estimator)",
+}
+"""What each ``--position`` choice accepts, for the preflight's message."""
 PROGRESS_S = 0.5
 """Flight-time interval of the progress lines, s."""
 TOUCHDOWN_SLACK_S = 30.0
@@ -111,8 +128,10 @@ class Runner:
         )
         self.thrust_map = load_thrust_map(config.profile).scaled(config.thrust_scale)
         self.rejections = Rejections(self.progress)
+        positions = PositionFixes(config.position, config.stale_limit_s)
         self.vehicle = VehicleLink(config.connect, config.sysid, self.rejections,
-                                   config.signing_key, config.tlog)  # fmt: skip
+                                   config.signing_key, config.tlog,
+                                   positions)  # fmt: skip
         self.log = FlightLog(self.mission.name, config.profile)
         self.session = Session(config, self.vehicle, self.log, self.stop,
                                self.mission.gravity)  # fmt: skip
@@ -137,6 +156,7 @@ class Runner:
         self._flight_t0 = 0.0
         self._next_progress = 0.0
         self._flown: Mission | None = None
+        self._source_info: dict[str, object] = {}
 
     @property
     def link(self) -> UdpLink:
@@ -150,7 +170,7 @@ class Runner:
 
     @property
     def observer(self) -> VelocityObserver:
-        """The velocity observer of the motion-capture fixes."""
+        """The velocity observer of the position fixes."""
         return self.session.observer
 
     # ---- the session ------------------------------------------------------
@@ -203,11 +223,14 @@ class Runner:
 
     def _preflight(self) -> None:
         mission_plan = self._plan_mission()
+        started = self.session.now()
+        source = self._choose_position_source()
+        left = self.config.preflight_timeout_s - (self.session.now() - started)
         self.session.tick_until(
             self.session.estimate_ready,
-            self.config.preflight_timeout_s,
+            max(left, 0.0),
             Outcome.PREFLIGHT_FAILED,
-            "no converged motion-capture estimate",
+            f"no converged estimate on {source.value} fixes",
         )
         if airborne(self.state):  # a restarted runner: land what is flying
             self._takeover = True
@@ -229,11 +252,55 @@ class Runner:
                 "profile": self.config.profile,
                 "planner": mission_plan.summary(),
                 "flight_segments": self.log.segments,
+                "position_source": self.log.position_source,
+                "position_stream": self._source_info,
             })  # fmt: skip
         gc.collect()  # now, on the ground: a full collection later could stall the
         gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
         self.progress(f"planned {', '.join(self.log.segments)}: "
                       f"{self.flight.duration:.2f} s")  # fmt: skip
+
+    def _choose_position_source(self) -> PositionSource:
+        """Choose the position stream, measure it, tune the estimator to it.
+
+        Raises:
+            FlightEnded: PREFLIGHT_FAILED when no stream ``--position``
+                accepts gave enough fixes within ``preflight_timeout_s``.
+        """
+        positions, limit = self.state.positions, self.config.preflight_timeout_s
+        self.session.tick_until(lambda t: positions.decide(t) is not None,
+                                limit, None, "")  # fmt: skip
+        stream = positions.stream
+        if not positions.decided or stream is None:
+            heard = positions.counts() or "no position stream"
+            raise FlightEnded(
+                Outcome.PREFLIGHT_FAILED,
+                f"no position source within {limit:g} s: --position "
+                f"{positions.choice.value} takes {_TAKES[positions.choice]}; "
+                f"heard {heard}",
+            )
+        fixes = positions.history(stream)
+        stats = measure_fixes(
+            np.array([f.t for f in fixes]), np.array([f.received_t for f in fixes]),
+            np.array([f.position_world for f in fixes]),
+        )  # fmt: skip
+        source = source_of(stream)
+        params = source_params(stats, measured_noise=source is PositionSource.VEHICLE)
+        self.session.restart_observer(params)
+        positions.replay()
+        self.log.position_source = source.value
+        noise = "setting" if source is PositionSource.MOCAP else "measured"
+        self._source_info = {"stream": stream, **stats.to_json(),
+                             "measurement_std_m": params.measurement_std,
+                             "measurement_std_from": noise,
+                             "max_fix_delay_s": params.max_fix_delay_s}  # fmt: skip
+        self.progress(
+            f"position source: {source.value} ({stream}, --position "
+            f"{positions.choice.value}): {stats.rate_hz:.0f} Hz, latency "
+            f"{1e3 * stats.latency_s:.0f} ms, noise "
+            f"{1e3 * params.measurement_std:.1f} mm ({noise})"
+        )
+        return source
 
     def _plan_mission(self) -> Plan:
         if self.member is not None:

@@ -3,7 +3,8 @@
 A `Session` ticks at ``rate_hz`` setpoints per *vehicle* second (the clock
 follows the telemetry's stamps, `offboard.flight.vehicle_clock`, so an
 accelerated SITL is flown as well as a real vehicle). Each tick, in order:
-fuse the motion-capture fixes that arrived, check the faults, stop if the
+fuse the position fixes that arrived (of the chosen stream,
+`offboard.flight.position_source`), check the faults, stop if the
 phase is done or over its deadline, send the setpoint, feed the commanded
 acceleration to the estimator, account the loop's timing, send the
 heartbeat when due, then run the caller's after-tick hook (replanning).
@@ -24,6 +25,7 @@ import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.outcome import FlightEnded, Outcome
+from offboard.flight.position_source import source_of
 from offboard.flight.summary import FlightLog
 from offboard.flight.vehicle_link import VehicleLink
 from offboard.guidance.estimation import (
@@ -47,7 +49,7 @@ class Session:
 
     Attributes:
         vehicle: the link and the vehicle's state.
-        observer: the velocity observer fused from the motion-capture fixes.
+        observer: the velocity observer fused from the position fixes.
         in_flight: the flight phase is on (stale estimates and mode changes
             are faults; the estimator's input is the command, not rest).
         after_tick: called ``(t, period)`` after every setpoint tick.
@@ -95,6 +97,10 @@ class Session:
         """A converged, fresh estimate at ``t``."""
         est = self.observer.estimate(t) if self.observer.initialized else None
         return est is not None and est.converged and not est.stale
+
+    def restart_observer(self, params: ObserverParams) -> None:
+        """A new observer tuned by ``params``; it starts on the next fix."""
+        self.observer = VelocityObserver(params)
 
     def receive(self, timeout_s: float) -> None:
         """Take the vehicle's telemetry (and the receivers' input) for ``timeout_s``."""
@@ -202,6 +208,9 @@ class Session:
             return
         age = self.observer.estimate(t).age_s
         if age > c.stale_limit_s:
-            raise FlightEnded(Outcome.ESTIMATOR_STALE, f"no mocap fix for {age:.3f} s")
+            stream = state.positions.stream
+            source = source_of(stream).value if stream else "position"
+            why = f"no {source} fix for {age:.3f} s"
+            raise FlightEnded(Outcome.ESTIMATOR_STALE, why)
         if state.mode != "OFFBOARD":
             raise FlightEnded(Outcome.OFFBOARD_LOST, f"vehicle in {state.mode}")

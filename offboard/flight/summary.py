@@ -123,6 +123,9 @@ class FlightSummary:
         takeover: the vehicle was found flying and taken over.
         replan: in-flight replanning's own summary, or None without it.
         rejected: refused input by kind (``decode``, ``input``) and reason.
+        position_source: what the position came from, ``"mocap"`` or
+            ``"vehicle"`` (`offboard.flight.position_source`); None when the
+            flight ended before one was chosen.
     """
 
     outcome: Outcome
@@ -143,6 +146,7 @@ class FlightSummary:
     takeover: bool = False
     replan: Mapping[str, object] | None = None
     rejected: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
+    position_source: str | None = None
 
     def to_json(self) -> dict[str, object]:
         """The JSON object of ``offboard fly --json`` (``outcome`` first)."""
@@ -167,6 +171,7 @@ class FlightSummary:
         if self.replan is not None:
             out["replan"] = dict(self.replan)
         out["rejected"] = {k: dict(v) for k, v in self.rejected.items()}
+        out["position_source"] = self.position_source
         return out
 
     def text_lines(self) -> list[str]:
@@ -191,6 +196,7 @@ class FlightLog:
     disarmed_t: float | None = None
     reason: str = ""
     segments: list[str] = field(default_factory=list)
+    position_source: str | None = None
     _fuel_tick: tuple[float, float] | None = None
 
     def add_tick(
@@ -262,4 +268,5 @@ class FlightLog:
             takeover=takeover,
             replan=replan,
             rejected=rejected or {},
+            position_source=self.position_source,
         )

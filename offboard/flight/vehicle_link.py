@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from offboard.flight.position_source import PositionFixes
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_state import VehicleState
 from offboard.guidance.step import Setpoint
@@ -42,6 +43,8 @@ class VehicleLink:
         rejections: where refused telemetry is counted.
         signing_key: a MAVLink 2 signing key file, or None.
         tlog: write every frame both ways here, or None.
+        positions: the position streams and the choice among them
+            (`offboard.flight.position_source`); None: motion capture.
     """
 
     def __init__(
@@ -51,6 +54,7 @@ class VehicleLink:
         rejections: Rejections,
         signing_key: Path | None = None,
         tlog: Path | None = None,
+        positions: PositionFixes | None = None,
     ):
         signing = None
         if signing_key is not None:
@@ -59,7 +63,7 @@ class VehicleLink:
         codec = Codec(OWN_SYSID, OWN_COMPID, signing)
         self.link = UdpLink(connect, codec, self._tlog)
         self.rejections = rejections
-        self.state = VehicleState(sysid, rejections)
+        self.state = VehicleState(sysid, rejections, positions)
         self._next_heartbeat = 0.0
 
     def receive(self, timeout_s: float) -> None:

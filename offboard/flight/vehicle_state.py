@@ -2,8 +2,11 @@
 
 Pure bookkeeping over decoded MAVLink (``protocol``): the vehicle's
 heartbeat (armed, PX4 mode), landed state, attitude (yaw), its own
-position estimate, motion-capture fixes (ODOMETRY with the MOCAP
-estimator type), command acknowledgements and status texts. Frames are
+position estimate, position fixes of every stream (motion capture as
+ODOMETRY with the MOCAP estimator type, the vehicle's own estimate as
+LOCAL_POSITION_NED or ODOMETRY of another estimator), kept and chosen
+among by `offboard.flight.position_source`, parameter values, command
+acknowledgements and status texts. Frames are
 converted once, here: MAVLink NED/FRD in, world (z up) out. Times are
 vehicle seconds since boot, from the messages' own stamps, and `clock`
 follows them (`offboard.flight.vehicle_clock`).
@@ -15,7 +18,7 @@ further ahead of it than the wall time since allows (they would throw the
 clock, and every deadline with it, off; judged against the newest stamp,
 not the extrapolated clock, so a clock estimate gone wrong cannot lock
 out the real telemetry for good) and repeated
-motion-capture fixes are dropped and counted in ``rejections``
+ODOMETRY fixes are dropped and counted in ``rejections``
 (`offboard.flight.rejections`); nothing of the state changes. A vehicle that
 reboots mid-session therefore goes silent to the runner (telemetry lost).
 """
@@ -24,14 +27,19 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
 
 import numpy as np
 
+from offboard.flight.position_source import (
+    LOCAL_POSITION_STREAM,
+    PositionFix,
+    PositionFixes,
+    odometry_stream,
+)
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_clock import VehicleClockEstimate
 from protocol.codec import Received
-from protocol.enums import EstimatorType, MavComponent, MavType
+from protocol.enums import MavComponent, MavType
 from protocol.frames import world_from_ned, yaw_world_from_yaw_ned
 from protocol.messages import (
     Attitude,
@@ -41,6 +49,7 @@ from protocol.messages import (
     Heartbeat,
     LocalPositionNed,
     Odometry,
+    ParamValue,
     StatusText,
 )
 from protocol.modes import BaseMode, LandedState, mode_name
@@ -59,25 +68,30 @@ IDENTIFY_AFTER = 20
 """Telemetry messages (besides a heartbeat) a system must send to be taken
 for the vehicle (0.2 s of a PX4 stream)."""
 MAX_QUEUED = 256
-"""Fixes and ACKs kept between two reads at most (a flood cannot grow memory)."""
-
-
-@dataclass(frozen=True)
-class MocapFix:
-    """One motion-capture position: sample time (vehicle s), world position (m)."""
-
-    t: float
-    position_world: np.ndarray
+"""ACKs kept between two reads at most (a flood cannot grow memory)."""
+MAX_PARAMS = 64
+"""Parameter values kept at most (only the ones asked for matter)."""
 
 
 class VehicleState:
-    """The latest of everything one vehicle (``system_id``) reports."""
+    """The latest of everything one vehicle (``system_id``) reports.
+
+    Args:
+        system_id: the vehicle's, or None for the first autopilot that streams.
+        rejections: where refused input is counted.
+        positions: the position fixes and the choice of stream
+            (`offboard.flight.position_source`); None: motion capture.
+    """
 
     def __init__(
-        self, system_id: int | None = None, rejections: Rejections | None = None
+        self,
+        system_id: int | None = None,
+        rejections: Rejections | None = None,
+        positions: PositionFixes | None = None,
     ):
         self.system_id = system_id
         self.rejections = rejections or Rejections()
+        self.positions = positions or PositionFixes()
         self.clock = VehicleClockEstimate()
         self.armed = False
         self.mode = ""
@@ -89,10 +103,10 @@ class VehicleState:
         self.velocity_world: np.ndarray | None = None
         self.last_heartbeat_wall: float | None = None
         self.last_telemetry_t: float | None = None
-        self.fixes: deque[MocapFix] = deque(maxlen=MAX_QUEUED)
         self.acks: deque[CommandAck] = deque(maxlen=MAX_QUEUED)
         self.texts: deque[str] = deque(maxlen=50)
-        self._last_fix_t: float | None = None
+        self.params: dict[str, float] = {}
+        """Parameter values heard (PARAM_VALUE), by name."""
         self._newest_stamp: tuple[float, float] | None = None  # (wall s, vehicle s)
         self._rx_wall = 0.0
         self._candidates: dict[int, list] = {}  # sysid: [heartbeat?, telemetry]
@@ -202,11 +216,15 @@ class VehicleState:
         self.position_world = world_from_ned(pos)
         self.velocity_world = world_from_ned(vel)
         self._stamp(t)
+        self.positions.offer(self._fix(t, pos, LOCAL_POSITION_STREAM))
+
+    def _fix(self, t: float, pos_ned: np.ndarray, stream: str) -> PositionFix:
+        """A position fix of ``stream`` sampled at ``t``, received now."""
+        received = self.clock.now() if self.clock.synced else t
+        return PositionFix(t, world_from_ned(pos_ned), stream, received)
 
     def _odometry(self, rx: Received, wall: float) -> None:
         msg: Odometry = rx.message  # type: ignore[assignment]
-        if msg.estimator_type != EstimatorType.MOCAP:
-            return
         t = msg.time_usec * 1e-6
         if not self._believable(rx, t, *msg.pos_ned):
             return
@@ -214,11 +232,10 @@ class VehicleState:
         if np.abs(pos).max() > MAX_POSITION_M:
             self._reject(rx, "out_of_range", f"pos {pos.tolist()}")
             return
-        if self._last_fix_t is not None and t <= self._last_fix_t:
-            self._reject(rx, "old_fix", f"stamp {t:.6f} s after {self._last_fix_t} s")
-            return
-        self._last_fix_t = t
-        self.fixes.append(MocapFix(t, world_from_ned(pos)))
+        stream = odometry_stream(msg.estimator_type)
+        if not self.positions.offer(self._fix(t, pos, stream)):
+            last = self.positions.history(stream)[-1].t
+            self._reject(rx, "old_fix", f"stamp {t:.6f} s after {last} s")
 
     def _extended(self, rx: Received, wall: float) -> None:
         msg: ExtendedSysState = rx.message  # type: ignore[assignment]
@@ -231,6 +248,16 @@ class VehicleState:
     def _text(self, rx: Received, wall: float) -> None:
         self.texts.append(rx.message.text)  # type: ignore[union-attr]
 
+    def _param(self, rx: Received, wall: float) -> None:
+        msg: ParamValue = rx.message  # type: ignore[assignment]
+        if rx.src_component != MavComponent.AUTOPILOT:
+            return
+        if not math.isfinite(msg.param_value):
+            self._reject(rx, "non_finite", f"{msg.param_id} = {msg.param_value}")
+            return
+        if msg.param_id in self.params or len(self.params) < MAX_PARAMS:
+            self.params[msg.param_id] = float(msg.param_value)
+
     _HANDLERS = {
         Heartbeat: _heartbeat,
         Attitude: _attitude,
@@ -240,13 +267,17 @@ class VehicleState:
         ExtendedSysState: _extended,
         CommandAck: _ack,
         StatusText: _text,
+        ParamValue: _param,
     }
 
-    def take_fixes(self) -> list[MocapFix]:
-        """Motion-capture fixes received since the last call, oldest first."""
-        out = list(self.fixes)
-        self.fixes.clear()
-        return out
+    @property
+    def fixes(self) -> deque[PositionFix]:
+        """The chosen stream's fixes not yet taken (`take_fixes`)."""
+        return self.positions.pending
+
+    def take_fixes(self) -> list[PositionFix]:
+        """The chosen position stream's fixes since the last call, oldest first."""
+        return self.positions.take()
 
     def take_ack(self, command: int) -> CommandAck | None:
         """The oldest unread ACK for ``command``, if any."""

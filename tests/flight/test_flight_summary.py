@@ -25,8 +25,10 @@ FLY_JSON_KEYS = [
     "loop",
     "takeover",
     "rejected",
+    "position_source",
 ]
-"""``offboard fly --json``'s keys in their order (the command line's contract)."""
+"""``offboard fly --json``'s keys in their order (the command line's contract;
+``position_source`` came later, appended)."""
 LOOP = LoopSummary(
     ticks=1500,
     rate_hz=99.8,
@@ -56,6 +58,7 @@ def summary(**changes) -> FlightSummary:
         segments=("takeoff", "mission", "hold", "land", "touchdown"),
         loop=LOOP,
         rejected={"decode": {"bad_crc": 3}, "input": {}},
+        position_source="vehicle",
     )
     return FlightSummary(**(values | changes))
 
@@ -70,13 +73,19 @@ def test_fly_json_has_its_keys_in_order_outcome_first():
     assert doc["takeover"] is False
     assert doc["rejected"] == {"decode": {"bad_crc": 3}, "input": {}}
     assert doc["fuel_used"] == 18.9 and doc["flight_time_s"] == 14.5
+    assert doc["position_source"] == "vehicle"
+    assert summary(position_source=None).to_json()["position_source"] is None
 
 
 def test_replan_appears_only_with_replanning_before_rejected():
     replan = {"accepted": 41, "failed": False}
     doc = summary(replan=replan, takeover=True).to_json()
     keys = list(doc)
-    assert keys[keys.index("takeover") + 1 :] == ["replan", "rejected"]
+    assert keys[keys.index("takeover") + 1 :] == [
+        "replan",
+        "rejected",
+        "position_source",
+    ]
     assert doc["replan"] == replan and doc["replan"] is not replan  # a copy
     assert doc["takeover"] is True
     assert "replan" not in summary().to_json()

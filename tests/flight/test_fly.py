@@ -7,6 +7,7 @@ import pytest
 from fly_harness import SPEED, sitl_and_runner
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.position_source import PositionSource
 from offboard.flight.runner import Runner
 from protocol.codec import Codec
 from protocol.enums import MavCmd
@@ -24,6 +25,7 @@ def test_thesis_missions_fly_from_the_ground_and_back(mission):
     with sitl_and_runner(mission) as flight:
         summary = flight.runner.run().to_json()
     assert summary["outcome"] == "completed", summary["reason"]
+    assert summary["position_source"] == "mocap"  # --position auto, mocap streams
     assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
     assert summary["final_error_m"] < 0.05
     assert summary["tracking_rms_m"] < 0.03  # the bench: 1.5-1.9 cm with impairments
@@ -31,6 +33,26 @@ def test_thesis_missions_fly_from_the_ground_and_back(mission):
     assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
     assert summary["loop"]["rate_hz"] == pytest.approx(100, rel=0.05)
     assert math.isfinite(summary["flight_time_s"])
+
+
+@pytest.mark.flight
+def test_a_px4_style_vehicle_flies_on_its_own_estimate():
+    """No mocap (``sitl --no-mocap``): Table 4.2 on LOCAL_POSITION_NED alone.
+
+    The estimate is 20 ms late with 2 mm of noise (the runner measures both
+    and fuses at the stamps); the bounds are those of the mocap flights.
+    """
+    with sitl_and_runner("table_4_2", "--no-mocap", "--estimate-noise", "0.002",
+                         "--estimate-latency", "0.02",
+                         position=PositionSource.VEHICLE) as flight:  # fmt: skip
+        summary = flight.runner.run().to_json()
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert summary["position_source"] == "vehicle"
+    assert any("position source: vehicle (LOCAL_POSITION_NED" in x for x in flight.log)
+    assert summary["final_error_m"] < 0.05
+    assert summary["tracking_rms_m"] < 0.03
+    assert summary["tracking_max_m"] < 0.06
+    assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
 
 
 @pytest.mark.flight
