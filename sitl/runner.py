@@ -34,13 +34,14 @@ from protocol.tlog import TlogWriter
 from sitl.clock import VehicleClock
 from sitl.crtp.endpoint import CrtpEndpoint
 from sitl.crtp.no_mavlink import NONE_URL, NoMavlinkLink
+from sitl.crtp.server import REASONS as CRTP_REASONS
 from sitl.link.impaired_link import ImpairedLink
 from sitl.link.impairment import ImpairmentConfig
 from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.physics.wind import WindModel
 from sitl.profile import load_profile
-from sitl.px4.rejections import RejectionLog, summary
+from sitl.px4.rejections import REASONS, RejectionLog, summary
 from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
 
@@ -104,7 +105,7 @@ class Sitl:
         self.link = self._open_link()
         self.crtp = self._open_crtp()
         self.clock = VehicleClock(config.speed)
-        self.rejections = RejectionLog()
+        self.rejections = RejectionLog(reasons=REASONS | CRTP_REASONS)
         self._closed = False
 
     def _open_link(self) -> UdpLink | NoMavlinkLink:

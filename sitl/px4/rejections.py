@@ -60,8 +60,20 @@ def summary(counts: Mapping[str, int]) -> str:
 class RejectionLog:
     """Decides what to report about the rejection counters, and when."""
 
-    def __init__(self, period_s: float = SUMMARY_PERIOD_S):
+    def __init__(
+        self,
+        period_s: float = SUMMARY_PERIOD_S,
+        reasons: Mapping[str, str] = REASONS,
+    ):
+        """Start with nothing reported.
+
+        Args:
+            period_s: Shortest vehicle time between two summaries [s].
+            reasons: What each counted reason means (MAVLink's by default;
+                the runner adds CRTP's).
+        """
         self.period_s = period_s
+        self.reasons = dict(reasons)
         self._seen: set[str] = set()
         self._total = 0
         self._reported_total = 0
@@ -85,7 +97,7 @@ class RejectionLog:
             for reason, n in c.items():
                 merged[reason] = merged.get(reason, 0) + n
         texts = [
-            f"rejected {reason}: {REASONS.get(reason, 'see the log')}"
+            f"rejected {reason}: {self.reasons.get(reason, 'see the log')}"
             for reason in sorted(merged.keys() - self._seen - QUIET)
             if merged[reason]
         ]

@@ -39,7 +39,8 @@ from protocol.messages import (
     StatusText,
 )
 from protocol.modes import BaseMode, Px4MainMode, mode_name
-from sitl.px4.rejections import RejectionLog
+from sitl.crtp.server import REASONS as CRTP_REASONS
+from sitl.px4.rejections import REASONS, RejectionLog
 
 EXAMPLES = 1500
 FLOOD = 20_000
@@ -266,4 +267,14 @@ def test_rejection_log_tells_each_reason_once_then_rate_limited_summaries():
     server["bad_command"] = 1
     assert log.update(30.1, codec, server) == [
         "rejected bad_command: a command with non-finite or out-of-range parameters"
+    ]
+
+
+def test_rejection_log_explains_the_crtp_reasons_the_runner_gives_it():
+    """A CRTP-only reason is explained, not 'see the log', with CRTP's reasons."""
+    crtp = {"crtp_oversize": 2}
+    assert RejectionLog().update(0.0, crtp) == ["rejected crtp_oversize: see the log"]
+    log = RejectionLog(reasons=REASONS | CRTP_REASONS)
+    assert log.update(0.0, crtp) == [
+        "rejected crtp_oversize: a CRTP datagram over 31 bytes"
     ]
