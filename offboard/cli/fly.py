@@ -1,8 +1,12 @@
 """``offboard fly MISSION --connect URL``: fly a mission on a MAVLink vehicle.
 
-Progress goes to stderr, the summary to stdout (``--json``: one object).
-Exit codes: 0 completed, 130 interrupted (landed first), 1 any other
-outcome, 2 bad input.
+The vehicle flown is ``--vehicle NAME|FILE|px4`` (``docs/vehicles.md``), or
+without it ``--profile NAME``, the Crazyflie of that thrust map (default
+``cf1-2014``); the mission's ``[vehicle]`` must fit it. Position from
+``--position auto|mocap|vehicle``. Progress goes to stderr, the summary to
+stdout (``--json``: one object). Exit codes: 0 completed, 130 interrupted
+(landed first), 1 any other outcome, 2 bad input (a mission that does not
+fit the vehicle included).
 """
 
 from __future__ import annotations
@@ -39,7 +43,13 @@ def add_fly_parser(sub) -> None:
         "--profile",
         default="cf1-2014",
         choices=thrust_map_names(),
-        help="the vehicle's thrust map",
+        help="the Crazyflie flown: its thrust map and vehicle file (as --vehicle)",
+    )
+    f.add_argument(
+        "--vehicle",
+        metavar="NAME|FILE|px4",
+        help="the vehicle flown: a shipped vehicle, a vehicle file, or px4 (its "
+        "MPC_THR_HOVER read from it); default: --profile",
     )
     f.add_argument(
         "--position",
@@ -132,7 +142,7 @@ def run_fly(args: argparse.Namespace) -> int:
         rate_hz=args.rate, sysid=args.sysid, tlog=args.tlog,
         signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
         record=args.record, viewer=args.viewer,
-        position=PositionSource(args.position),
+        position=PositionSource(args.position), vehicle=args.vehicle,
     )  # fmt: skip
     stop = threading.Event()
     try:

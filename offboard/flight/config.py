@@ -16,7 +16,8 @@ class FlyConfig:
 
     mission: str
     connect: str = "udpin:0.0.0.0:14540"
-    profile: str = "cf1-2014"
+    profile: str = "cf1-2014"  # a Crazyflie's thrust map and vehicle file
+    vehicle: str | None = None  # NAME | FILE | "px4" (offboard.vehicle); None: profile
     rate_hz: float = 100.0
     sysid: int | None = None
     tlog: Path | None = None
@@ -24,7 +25,8 @@ class FlyConfig:
     yaw_mode: YawMode = YawMode.HOLD
     hold_s: float = 3.0
     thrust_scale: float = 1.0
-    ff_lead_s: float = 0.25  # s: ~ the attitude loop's lag (FlightPlan.reference)
+    ff_lead_s: float | None = None  # s (FlightPlan.reference); None: the vehicle's
+    # attitude lag (offboard.vehicle.model: 0.25 s for cf1-2014, as always)
     ff_lead_z_s: float = 0.05
     thrust_margin: float = 0.1
     jerk_max: float = 7.0  # m/s^3: the plans' thrust-vector rate (with_margins)
@@ -33,6 +35,7 @@ class FlyConfig:
     viewer: str | None = None
     connect_timeout_s: float = 10.0
     preflight_timeout_s: float = 5.0
+    param_timeout_s: float = 3.0  # vehicle s for the parameters of --vehicle px4
     mode_timeout_s: float = 3.0
     prestream_s: float = 1.0
     telemetry_timeout_s: float = 0.5

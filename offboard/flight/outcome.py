@@ -37,6 +37,10 @@ class Outcome(enum.Enum):
     """Found flying (a runner restarted mid-flight): took it over, landed, disarmed."""
     DISARM_FAILED = "disarm_failed"
     """Landed, but the vehicle did not disarm within the deadline."""
+    VEHICLE_PARAMS_FAILED = "vehicle_params_failed"
+    """``--vehicle px4``: the vehicle did not answer a parameter read
+    (MPC_THR_HOVER, MC_ROLL_P, MC_PITCH_P) within the deadline, or answered
+    a value that cannot be flown; nothing was armed."""
 
     @property
     def exit_code(self) -> int:

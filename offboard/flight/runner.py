@@ -3,7 +3,11 @@
 Phases, each with a deadline (vehicle seconds unless said otherwise):
 
 1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
-   the first autopilot heard, or ``--sysid``.
+   the first autopilot heard, or ``--sysid``. With ``--vehicle px4`` the
+   vehicle model is then read from the vehicle's parameters
+   (`offboard.flight.vehicle_params`); any other vehicle is a file, read
+   and checked against the mission's ``[vehicle]`` before anything is sent
+   (`offboard.mission.vehicle_check`).
 2. preflight: fresh telemetry, a position source chosen (``--position``,
    `offboard.flight.position_source`: motion capture or the vehicle's own
    estimate) and measured (rate, latency, noise: the estimator is tuned to
@@ -60,6 +64,7 @@ from offboard.flight.vehicle_link import (
     SET_MODE_OFFBOARD,
     VehicleLink,
 )
+from offboard.flight.vehicle_params import read_params
 from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import (
     FlightPlan,
@@ -72,13 +77,17 @@ from offboard.flight_plan import (
 from offboard.guidance.estimation import Estimate, VelocityObserver
 from offboard.guidance.source_tuning import measure_fixes, source_params
 from offboard.guidance.step import Guidance, Setpoint
-from offboard.guidance.thrust_map import load_thrust_map
+from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission, resolve_mission
-from offboard.mission.model import Mission
+from offboard.mission.model import Mission, MissionError
+from offboard.mission.vehicle_check import check_flown_vehicle
 from offboard.planning import InfeasibleMission, Plan, plan
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import TargetSource
+from offboard.vehicle.file import load_vehicle, resolve_vehicle
+from offboard.vehicle.model import FittedMap, VehicleModel
+from offboard.vehicle.px4 import PX4, PX4_PARAMS, px4_vehicle
 from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink
@@ -91,6 +100,8 @@ _TAKES = {
     "ODOMETRY of its estimator)",
 }
 """What each ``--position`` choice accepts, for the preflight's message."""
+_OR_PX4 = f", or {PX4} (read from the vehicle)"
+"""What else ``--vehicle`` takes, for the message of an unknown one."""
 PROGRESS_S = 0.5
 """Flight-time interval of the progress lines, s."""
 TOUCHDOWN_SLACK_S = 30.0
@@ -109,7 +120,8 @@ class Runner:
 
     Raises:
         MissionError, ValueError, OSError, ProtocolError: bad input (mission,
-            profile, key file, link URL), before anything is sent.
+            vehicle, a mission not fitting the vehicle, key file, link URL),
+            before anything is sent.
     """
 
     def __init__(
@@ -126,17 +138,21 @@ class Runner:
         self.mission: Mission = (
             member.mission if member else load_mission(config.mission)
         )
-        self.thrust_map = load_thrust_map(config.profile).scaled(config.thrust_scale)
+        self.vehicle_name = config.vehicle or config.profile
+        """The vehicle flown: a vehicle file's name or path, or ``px4``."""
+        self.vehicle_model: VehicleModel | None = None
+        """Its model (None until read from a ``px4`` vehicle)."""
+        self._guidance: Guidance | None = None
+        if self.vehicle_name != PX4:
+            self._use_vehicle(load_vehicle(resolve_vehicle(self.vehicle_name, _OR_PX4)))
         self.rejections = Rejections(self.progress)
         positions = PositionFixes(config.position, config.stale_limit_s)
         self.vehicle = VehicleLink(config.connect, config.sysid, self.rejections,
                                    config.signing_key, config.tlog,
                                    positions)  # fmt: skip
-        self.log = FlightLog(self.mission.name, config.profile)
+        self.log = FlightLog(self.mission.name, self._vehicle_label())
         self.session = Session(config, self.vehicle, self.log, self.stop,
                                self.mission.gravity)  # fmt: skip
-        self.guidance = Guidance(self.mission.vehicle, self.thrust_map,
-                                 yaw_mode=config.yaw_mode)  # fmt: skip
         self.recorder: FlightRecorder | None = None
         if config.record is not None or config.viewer is not None:
             self.recorder = FlightRecorder(config.record, viewer_url=config.viewer)
@@ -157,6 +173,48 @@ class Runner:
         self._next_progress = 0.0
         self._flown: Mission | None = None
         self._source_info: dict[str, object] = {}
+
+    @property
+    def guidance(self) -> Guidance:
+        """Tracking, attitude and thrust for the vehicle flown (once it is known)."""
+        if self._guidance is None:
+            raise RuntimeError("the vehicle model is not known yet (px4: connect)")
+        return self._guidance
+
+    @property
+    def ff_lead_s(self) -> float:
+        """The horizontal feed-forward lead, s: configured, else the vehicle's lag."""
+        if self.config.ff_lead_s is not None:
+            return self.config.ff_lead_s
+        return self.vehicle_model.attitude_lag_s if self.vehicle_model else 0.0
+
+    def _use_vehicle(self, vehicle: VehicleModel) -> None:
+        """Fly ``vehicle``: the mission checked against it, its thrust model.
+
+        Raises:
+            MissionError: the mission's ``[vehicle]`` does not fit it (the
+                mission file and both values named).
+            ValueError: its thrust model cannot be used.
+        """
+        try:
+            check_flown_vehicle(self.mission.vehicle, vehicle)
+        except MissionError as exc:
+            raise exc.with_source(self._mission_source()) from None
+        self.vehicle_model = vehicle
+        self._guidance = Guidance(
+            self.mission.vehicle, thrust_model(vehicle, self.config.thrust_scale),
+            yaw_mode=self.config.yaw_mode,
+        )  # fmt: skip
+
+    def _vehicle_label(self) -> str:
+        """The vehicle's name for the summary (``profile``): the model's, or px4."""
+        return self.vehicle_model.name if self.vehicle_model else PX4
+
+    def _mission_source(self) -> str:
+        try:
+            return str(resolve_mission(self.config.mission))
+        except (OSError, ValueError):
+            return self.config.mission
 
     @property
     def link(self) -> UdpLink:
@@ -180,6 +238,7 @@ class Runner:
         outcome = Outcome.COMPLETED
         try:
             self._connect()
+            self._read_vehicle()
             self._preflight()
             self._enter_offboard_and_arm()
             self._fly()
@@ -221,6 +280,26 @@ class Runner:
         self.vehicle.pin_vehicle()
         self.progress(f"connected to system {self.state.system_id}")
 
+    def _read_vehicle(self) -> None:
+        """``--vehicle px4``: the model from the vehicle's parameters.
+
+        Raises:
+            FlightEnded: VEHICLE_PARAMS_FAILED (unanswered or unusable).
+        """
+        if self.vehicle_model is not None:
+            return
+        params = read_params(self.session, PX4_PARAMS, self.config.param_timeout_s)
+        limits = self.mission.vehicle
+        try:
+            self._use_vehicle(px4_vehicle(params, limits.mass, limits.thrust_min,
+                                          limits.thrust_max))  # fmt: skip
+        except ValueError as exc:
+            raise FlightEnded(Outcome.VEHICLE_PARAMS_FAILED, str(exc)) from None
+        model = self.vehicle_model
+        assert model is not None
+        lag = f"attitude lag {model.attitude_lag_s:.3f} s"
+        self.progress(f"vehicle px4: {model.description}; {lag}")
+
     def _preflight(self) -> None:
         mission_plan = self._plan_mission()
         started = self.session.now()
@@ -250,6 +329,7 @@ class Runner:
         if self.recorder is not None:
             self.recorder.log_mission(self.mission, self._mission_text(), {
                 "profile": self.config.profile,
+                "vehicle": self._vehicle_info(),
                 "planner": mission_plan.summary(),
                 "flight_segments": self.log.segments,
                 "position_source": self.log.position_source,
@@ -259,6 +339,19 @@ class Runner:
         gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
         self.progress(f"planned {', '.join(self.log.segments)}: "
                       f"{self.flight.duration:.2f} s")  # fmt: skip
+
+    def _vehicle_info(self) -> dict[str, object]:
+        """The vehicle flown, for the recording's metadata."""
+        v = self.vehicle_model
+        if v is None:
+            return {"name": self.vehicle_name}
+        thrust = f"map {v.thrust.path}"
+        if not isinstance(v.thrust, FittedMap):
+            thrust = f"linear, hover fraction {v.thrust.hover_fraction:.4g}"
+        return {"name": v.name, "source": v.source, "mass_kg": v.mass_kg,
+                "thrust_min_n": v.thrust_min_n, "thrust_max_n": v.thrust_max_n,
+                "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
+                "ff_lead_s": self.ff_lead_s}  # fmt: skip
 
     def _choose_position_source(self) -> PositionSource:
         """Choose the position stream, measure it, tune the estimator to it.
@@ -430,7 +523,7 @@ class Runner:
         ft = t - self._flight_t0
         if self.member is not None:
             self._pass_gate(t, ft)
-        ref = self.flight.reference(ft, self.config.ff_lead_s, self.config.ff_lead_z_s)
+        ref = self.flight.reference(ft, self.ff_lead_s, self.config.ff_lead_z_s)
         est = self.session.estimate(t)
         yaw = self.session.yaw()
         sp = self.guidance.step(t, ref, est, yaw)

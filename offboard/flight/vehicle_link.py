@@ -3,7 +3,8 @@
 `VehicleLink` owns the UDP link to the vehicle (with its codec, signing and
 tlog) and the `VehicleState` its telemetry builds, and speaks the few
 things guidance says to a vehicle: the companion computer's heartbeat,
-COMMAND_LONG (mode, arm, disarm, land) and SET_ATTITUDE_TARGET. Frames are
+COMMAND_LONG (mode, arm, disarm, land), PARAM_REQUEST_READ and
+SET_ATTITUDE_TARGET. Frames are
 converted where the values are made (`offboard.guidance`): the setpoint
 already holds ``q_ned_frd`` and normalised thrust.
 """
@@ -20,7 +21,12 @@ from offboard.guidance.step import Setpoint
 from protocol.codec import Codec
 from protocol.enums import MavAutopilot, MavCmd, MavComponent, MavType
 from protocol.link import UdpLink
-from protocol.messages import CommandLong, Heartbeat, SetAttitudeTarget
+from protocol.messages import (
+    CommandLong,
+    Heartbeat,
+    ParamRequestRead,
+    SetAttitudeTarget,
+)
 from protocol.modes import MavState, Px4MainMode
 from protocol.signing import SigningConfig, load_signing_key
 from protocol.tlog import TlogWriter
@@ -98,6 +104,12 @@ class VehicleLink:
         self.link.send(CommandLong(target_system=self.state.system_id,
                                    target_component=MavComponent.AUTOPILOT,
                                    command=command, **values))  # fmt: skip
+
+    def send_param_read(self, name: str) -> None:
+        """PARAM_REQUEST_READ of the parameter ``name`` (by name: index -1)."""
+        self.link.send(ParamRequestRead(target_system=self.state.system_id,
+                                        target_component=MavComponent.AUTOPILOT,
+                                        param_id=name, param_index=-1))  # fmt: skip
 
     def heartbeat(self, t: float) -> None:
         """The heartbeat, if one is due at vehicle time ``t``."""

@@ -4,9 +4,11 @@ Thesis chapter 3 in order: the tracking controller turns the errors
 against the plan into the commanded specific force ``U`` (world, z up),
 limited to the vehicle's envelope (`offboard.guidance.tracking`); ``U`` becomes an
 attitude at the current yaw (eqs. 3.17, 3.20; `offboard.guidance.attitude`); the
-total force ``m |U|`` becomes the Crazyflie thrust command through the
-fitted map (eq. 3.11; `offboard.guidance.thrust_map`) and then MAVLink's normalized
-thrust (``protocol.thrust``). Pure: no I/O, time is passed in.
+total force ``m |U|`` becomes MAVLink's normalized thrust through the
+vehicle's thrust model (`offboard.vehicle.thrust_model.ThrustModel`): a
+Crazyflie's fitted map (eq. 3.11, `offboard.guidance.thrust_map`, to the
+legacy command, then ``protocol.thrust``) or the linear fraction-of-hover
+model of a PX4 vehicle. Pure: no I/O, time is passed in.
 """
 
 from __future__ import annotations
@@ -18,9 +20,9 @@ import numpy as np
 from offboard.flight_plan import Reference
 from offboard.guidance.attitude import AttitudeCommander, YawMode
 from offboard.guidance.estimation import Estimate
-from offboard.guidance.thrust_map import ThrustMap
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.mission.model import VehicleLimits
+from offboard.vehicle.thrust_model import ThrustModel
 from protocol.enums import TYPE_MASK_ATTITUDE
 from protocol.frames import GRAVITY_M_S2, yaw_ned_from_yaw_world
 from protocol.quaternion import q_from_euler_zyx
@@ -53,19 +55,28 @@ class Setpoint:
 
 
 class Guidance:
-    """Tracking + attitude + thrust map for one vehicle."""
+    """Tracking + attitude + thrust model for one vehicle.
+
+    Args:
+        limits: the mission's vehicle (mass, envelope).
+        thrust_model: force (N) to normalized thrust (a fitted map, linear).
+        gains: the tracking controller's.
+        yaw_mode: how the yaw is commanded.
+        yaw_hold: the yaw to hold, rad (None: the first one seen).
+        adaptive_thrust: read the z integral as a thrust efficiency.
+    """
 
     def __init__(
         self,
         limits: VehicleLimits,
-        thrust_map: ThrustMap,
+        thrust_model: ThrustModel,
         gains: TrackingGains | None = None,
         yaw_mode: YawMode = YawMode.HOLD,
         yaw_hold: float | None = None,
         adaptive_thrust: bool = True,
     ):
         self.limits = limits
-        self.thrust_map = thrust_map
+        self.thrust_model = thrust_model
         self.tracker = TrackingController(
             gains or TrackingGains(), Envelope.from_limits(limits)
         )
@@ -103,7 +114,7 @@ class Guidance:
         att = self._attitude.command(u, yaw, ref.velocity)
         return Setpoint(
             q_ned_frd=att.q_ned_frd,
-            thrust=self.thrust_map.normalized_from_force(att.thrust_n * scale),
+            thrust=self.thrust_model.normalized_from_force(att.thrust_n * scale),
             type_mask=att.type_mask,
             body_yaw_rate_frd=att.body_yaw_rate_frd or 0.0,
             u_world=cmd.u_world,

@@ -4,7 +4,8 @@ The format (``docs/missions.md`` and the shipped ``offboard/mission/shipped``)::
 
     name = "table_4_2"             # optional label
     [vehicle]  mass (kg), thrust_min (N), thrust_max (N), tilt_max_deg,
-               jerk_max (m/s^3, optional)
+               jerk_max (m/s^3, optional); or profile = "NAME" (a vehicle
+               file, `offboard.vehicle.file`) instead of the first three
     [time]     tf (s, or "min" / "min_fuel"), steps, reference_tf (s)
     [room]     lower, upper         # 3 numbers or "free"
     [start]    position, velocity
@@ -33,12 +34,14 @@ from offboard.mission.model import (
 )
 from offboard.mission.obstacles import Box, Cylinder
 from offboard.shipped import find_file, shipped_names
+from offboard.vehicle.file import VehicleError, load_vehicle, resolve_vehicle
 from protocol.config_file import TableReader, is_finite_number, read_toml
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "vehicle", "time", "room", "start", "final")
     + ("waypoints", "corridors", "obstacles"),
-    "vehicle": ("mass", "thrust_min", "thrust_max", "tilt_max_deg", "jerk_max"),
+    "vehicle": ("mass", "thrust_min", "thrust_max", "tilt_max_deg", "jerk_max")
+    + ("profile",),
     "time": ("tf", "steps", "reference_tf"),
     "room": ("lower", "upper"),
     "start": ("position", "velocity"),
@@ -167,14 +170,30 @@ def _is_pair(value: object) -> bool:
 
 
 def _vehicle(t: TableReader) -> VehicleLimits:
-    """The ``[vehicle]`` limits (kg, N, deg read as rad, m/s^3)."""
-    return VehicleLimits(
-        mass=t.number("mass"),
-        thrust_min=t.number("thrust_min"),
-        thrust_max=t.number("thrust_max"),
-        tilt_max=math.radians(t.number("tilt_max_deg")),
-        jerk_max=t.number("jerk_max", default=math.inf),
-    )
+    """The ``[vehicle]`` limits (kg, N, deg read as rad, m/s^3).
+
+    With ``profile = "NAME"`` the mass and thrust limits are the vehicle
+    file's (`offboard.vehicle.file`) and must not be given as well.
+    """
+    tilt = math.radians(t.number("tilt_max_deg"))
+    jerk = t.number("jerk_max", default=math.inf)
+    if "profile" not in t:
+        mass, low, high = (t.number(k) for k in _OWN_VEHICLE_KEYS)
+        return VehicleLimits(mass, low, high, tilt, jerk)
+    name = t.string("profile", non_empty=True)
+    for key in _OWN_VEHICLE_KEYS:
+        if key in t:
+            t.fail(key, t.get(key), f"no value: profile = {name!r} gives it")
+    try:
+        resolve_vehicle(name)
+    except VehicleError as exc:
+        t.fail("profile", name, exc.expected)
+    v = load_vehicle(name)  # its own errors name the vehicle file
+    return VehicleLimits(v.mass_kg, v.thrust_min_n, v.thrust_max_n, tilt, jerk, name)
+
+
+_OWN_VEHICLE_KEYS = ("mass", "thrust_min", "thrust_max")
+"""What ``[vehicle].profile`` gives instead of the mission."""
 
 
 def _time(t: TableReader, timed: bool) -> tuple[float, TimeMode]:

@@ -56,6 +56,8 @@ class VehicleLimits:
             ``|du/dt|``, m/s^3 (``inf``: none, the thesis). The onboard
             attitude loop turns the thrust vector only so fast; a plan
             within this rate can be tracked where a bang-bang one lags.
+        profile: the vehicle file the mass and thrust limits were taken
+            from (``[vehicle].profile``), or None: the mission states them.
     """
 
     mass: float
@@ -63,6 +65,7 @@ class VehicleLimits:
     thrust_max: float
     tilt_max: float
     jerk_max: float = math.inf
+    profile: str | None = None
 
     def __post_init__(self) -> None:
         _check(self.mass > 0, "[vehicle].mass", self.mass, "> 0 kg")

@@ -56,6 +56,30 @@ def test_a_px4_style_vehicle_flies_on_its_own_estimate():
 
 
 @pytest.mark.flight
+def test_a_px4_vehicle_flies_on_its_hover_thrust_parameter():
+    """--vehicle px4: MPC_THR_HOVER read from the emulator, the linear model flown.
+
+    The cf1-2014 table is not linear (about 35 % more force per thrust at
+    hover than the line through its hover point), so it tracks less well
+    than on the fitted map; the adaptive thrust holds the hover.
+    """
+    with sitl_and_runner("table_4_2", vehicle="px4") as flight:
+        summary = flight.runner.run().to_json()
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert summary["profile"] == "px4"
+    model = flight.runner.vehicle_model
+    assert model is not None and model.thrust.hover_fraction == pytest.approx(
+        0.748, abs=5e-4
+    )  # the SITL's hover command over 60000, as served
+    assert any("vehicle px4: a PX4 vehicle: MPC_THR_HOVER = 0.748" in line
+               for line in flight.log)  # fmt: skip
+    assert summary["final_error_m"] < 0.05
+    assert summary["tracking_rms_m"] < 0.05
+    assert summary["tracking_max_m"] < 0.1
+    assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
+
+
+@pytest.mark.flight
 def test_telemetry_loss_ends_the_flight():
     """The vehicle goes silent mid-flight: TELEMETRY_LOST within 0.5 s."""
     with sitl_and_runner("table_4_2") as flight:

@@ -1,0 +1,90 @@
+"""One vehicle as guidance flies it: mass, thrust limits, thrust model, lag.
+
+A `VehicleModel` comes from a vehicle file (`offboard.vehicle.file`; the
+shipped ``cf1-2014`` and ``cf21``) or, for ``--vehicle px4``, from the
+vehicle's own parameters (`offboard.vehicle.px4`). The runner checks the
+mission's ``[vehicle]`` against it (`offboard.mission.vehicle_check`),
+converts force to normalized thrust with its thrust model and leads the
+horizontal feed-forward by its attitude lag.
+
+SI units: kg, N, s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from offboard.vehicle.thrust_model import LinearThrust
+from protocol.frames import GRAVITY_M_S2
+
+
+@dataclass(frozen=True)
+class FittedMap:
+    """The thrust model is a fitted thrust map (`offboard.guidance.thrust_map`).
+
+    Attributes:
+        path: the map file (TOML).
+    """
+
+    path: Path
+
+
+ThrustSpec = FittedMap | LinearThrust
+"""A vehicle's thrust model: a fitted map file, or the linear model itself."""
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """What guidance knows of the vehicle it flies.
+
+    Attributes:
+        name: short name (``cf1-2014``, ``px4``, a file's ``name``).
+        mass_kg: total mass, kg (> 0).
+        thrust_min_n: smallest total thrust the vehicle holds in flight, N (> 0).
+        thrust_max_n: largest total thrust, N (> m g: it can hover).
+        thrust: its force-to-thrust conversion (a map file, or linear).
+        attitude_lag_s: how far its thrust direction lags the attitude
+            asked for, s: the time a step of the closed attitude loop takes
+            to 63 % (a first-order equivalent). The runner's horizontal
+            feed-forward leads the reference by it.
+        description: one line.
+        source: where the model came from (a file, the vehicle's parameters).
+    """
+
+    name: str
+    mass_kg: float
+    thrust_min_n: float
+    thrust_max_n: float
+    thrust: ThrustSpec
+    attitude_lag_s: float
+    description: str = ""
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        checks = [
+            (_positive(self.mass_kg), "mass_kg", self.mass_kg, "a mass > 0 kg"),
+            (_positive(self.thrust_min_n), "thrust_min_n", self.thrust_min_n,
+             "a thrust > 0 N"),
+            (_positive(self.thrust_max_n) and self.thrust_max_n > self.weight_n,
+             "thrust_max_n", self.thrust_max_n,
+             f"> the weight m g = {self.weight_n:.6g} N (it must hover)"),
+            (self.thrust_max_n > self.thrust_min_n, "thrust_max_n",
+             self.thrust_max_n, f"> thrust_min_n = {self.thrust_min_n} N"),
+            (math.isfinite(self.attitude_lag_s) and self.attitude_lag_s >= 0,
+             "attitude_lag_s", self.attitude_lag_s, "a lag >= 0 s"),
+        ]  # fmt: skip
+        for ok, key, value, expected in checks:
+            if not ok:
+                raise ValueError(f"vehicle {key} = {value!r}: expected {expected}")
+
+    @property
+    def weight_n(self) -> float:
+        """The weight m g, N."""
+        return self.mass_kg * GRAVITY_M_S2
+
+
+def _positive(value: float) -> bool:
+    """A finite number > 0."""
+    return math.isfinite(value) and value > 0
