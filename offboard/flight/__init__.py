@@ -5,7 +5,10 @@ an `Outcome`), ``session`` (the setpoint tick loop on the vehicle's clock
 and the fault checks), ``vehicle_link`` (heartbeat, commands and setpoints
 out, telemetry in), ``vehicle_state`` and ``vehicle_clock`` (what the
 telemetry says, believed only when believable; ``rejections`` counts the
-rest), ``landing`` (a landing planned in a worker thread), ``takeover`` (a
-vehicle found flying is landed), ``member`` (a swarm member's part),
-``config``, ``outcome`` and ``summary`` (`FlightSummary`).
+rest), ``position_source`` (``--position``: the streams of position fixes
+and the choice among them), ``vehicle_params`` (parameters read from the
+vehicle, ``--vehicle px4``), ``landing`` (a landing planned in a worker
+thread), ``takeover`` (a vehicle found flying is landed), ``member`` (a
+swarm member's part), ``config``, ``outcome`` and ``summary``
+(`FlightSummary`).
 """
