@@ -9,6 +9,7 @@ from fly_harness import SPEED, sitl_and_runner
 from offboard.flight.config import FlyConfig
 from offboard.flight.position_source import PositionSource
 from offboard.flight.runner import Runner
+from offboard.recording.reader import read_recording
 from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink
@@ -36,18 +37,28 @@ def test_thesis_missions_fly_from_the_ground_and_back(mission):
 
 
 @pytest.mark.flight
-def test_a_px4_style_vehicle_flies_on_its_own_estimate():
+def test_a_px4_style_vehicle_flies_on_its_own_estimate(tmp_path):
     """No mocap (``sitl --no-mocap``): Table 4.2 on LOCAL_POSITION_NED alone.
 
     The estimate is 20 ms late with 2 mm of noise (the runner measures both
     and fuses at the stamps); the bounds are those of the mocap flights.
+    The recording's metadata names the source.
     """
     with sitl_and_runner("table_4_2", "--no-mocap", "--estimate-noise", "0.002",
-                         "--estimate-latency", "0.02",
+                         "--estimate-latency", "0.02", record=tmp_path / "f.rrd",
                          position=PositionSource.VEHICLE) as flight:  # fmt: skip
         summary = flight.runner.run().to_json()
     assert summary["outcome"] == "completed", summary["reason"]
     assert summary["position_source"] == "vehicle"
+    metadata = read_recording(tmp_path / "f.rrd").metadata
+    assert metadata["position_source"] == "vehicle"
+    stream = metadata["position_stream"]
+    assert stream["stream"] == "LOCAL_POSITION_NED"
+    assert stream["rate_hz"] == pytest.approx(50, rel=0.1)
+    assert stream["latency_s"] == pytest.approx(0.02, abs=0.015)
+    assert stream["measurement_std_m"] == pytest.approx(0.002, rel=0.4)
+    assert metadata["vehicle"]["name"] == "cf1-2014"
+    assert metadata["vehicle"]["ff_lead_s"] == 0.25
     assert any("position source: vehicle (LOCAL_POSITION_NED" in x for x in flight.log)
     assert summary["final_error_m"] < 0.05
     assert summary["tracking_rms_m"] < 0.03
