@@ -15,7 +15,8 @@ class Outcome(enum.Enum):
     NO_VEHICLE = "no_vehicle"
     """No heartbeat from a vehicle before the connect deadline."""
     PREFLIGHT_FAILED = "preflight_failed"
-    """Stale telemetry, estimator not converged, or the vehicle far from the start."""
+    """No position source (``--position``), stale telemetry, estimator not
+    converged, or the vehicle far from the start."""
     PLAN_INFEASIBLE = "plan_infeasible"
     """The mission, take-off or landing could not be planned."""
     OFFBOARD_REJECTED = "offboard_rejected"
@@ -25,7 +26,8 @@ class Outcome(enum.Enum):
     TELEMETRY_LOST = "telemetry_lost"
     """No telemetry for more than the silence limit (0.5 s) in flight."""
     ESTIMATOR_STALE = "estimator_stale"
-    """No accepted motion-capture fix for longer than the estimator allows."""
+    """No accepted position fix (of the source chosen) for longer than the
+    estimator allows."""
     OFFBOARD_LOST = "offboard_lost"
     """The vehicle left OFFBOARD (its failsafe, or a pilot) during the flight."""
     TRACKING_DIVERGED = "tracking_diverged"
