@@ -49,13 +49,10 @@ from offboard.flight.config import FlyConfig
 from offboard.flight.landing import LandingWorker
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import FlightEnded, Outcome
-from offboard.flight.position_source import (
-    PositionFixes,
-    PositionSource,
-    source_of,
-)
+from offboard.flight.position_source import PositionFixes
 from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
+from offboard.flight.source_choice import choose_source
 from offboard.flight.summary import FlightLog, FlightSummary
 from offboard.flight.takeover import airborne, take_over
 from offboard.flight.vehicle_link import (
@@ -75,7 +72,6 @@ from offboard.flight_plan import (
     with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
-from offboard.guidance.source_tuning import measure_fixes, source_params
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission, resolve_mission
@@ -92,14 +88,6 @@ from protocol.codec import Codec
 from protocol.enums import MavCmd
 from protocol.link import UdpLink
 
-_TAKES = {
-    PositionSource.AUTO: "motion-capture ODOMETRY, else the vehicle's own estimate"
-    " (LOCAL_POSITION_NED, ODOMETRY)",
-    PositionSource.MOCAP: "motion-capture ODOMETRY (estimator type MOCAP)",
-    PositionSource.VEHICLE: "the vehicle's own estimate (LOCAL_POSITION_NED, "
-    "ODOMETRY of its estimator)",
-}
-"""What each ``--position`` choice accepts, for the preflight's message."""
 _OR_PX4 = f", or {PX4} (read from the vehicle)"
 """What else ``--vehicle`` takes, for the message of an unknown one."""
 PROGRESS_S = 0.5
@@ -302,14 +290,17 @@ class Runner:
 
     def _preflight(self) -> None:
         mission_plan = self._plan_mission()
-        started = self.session.now()
-        source = self._choose_position_source()
-        left = self.config.preflight_timeout_s - (self.session.now() - started)
+        started, limit = self.session.now(), self.config.preflight_timeout_s
+        choice = choose_source(self.session, limit)
+        self.log.position_source = choice.source.value
+        self._source_info = choice.to_json()
+        self.progress(choice.describe())
+        left = limit - (self.session.now() - started)
         self.session.tick_until(
             self.session.estimate_ready,
             max(left, 0.0),
             Outcome.PREFLIGHT_FAILED,
-            f"no converged estimate on {source.value} fixes",
+            f"no converged estimate on {choice.source.value} fixes",
         )
         if airborne(self.state):  # a restarted runner: land what is flying
             self._takeover = True
@@ -352,48 +343,6 @@ class Runner:
                 "thrust_min_n": v.thrust_min_n, "thrust_max_n": v.thrust_max_n,
                 "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
                 "ff_lead_s": self.ff_lead_s}  # fmt: skip
-
-    def _choose_position_source(self) -> PositionSource:
-        """Choose the position stream, measure it, tune the estimator to it.
-
-        Raises:
-            FlightEnded: PREFLIGHT_FAILED when no stream ``--position``
-                accepts gave enough fixes within ``preflight_timeout_s``.
-        """
-        positions, limit = self.state.positions, self.config.preflight_timeout_s
-        self.session.tick_until(lambda t: positions.decide(t) is not None,
-                                limit, None, "")  # fmt: skip
-        stream = positions.stream
-        if not positions.decided or stream is None:
-            heard = positions.counts() or "no position stream"
-            raise FlightEnded(
-                Outcome.PREFLIGHT_FAILED,
-                f"no position source within {limit:g} s: --position "
-                f"{positions.choice.value} takes {_TAKES[positions.choice]}; "
-                f"heard {heard}",
-            )
-        fixes = positions.history(stream)
-        stats = measure_fixes(
-            np.array([f.t for f in fixes]), np.array([f.received_t for f in fixes]),
-            np.array([f.position_world for f in fixes]),
-        )  # fmt: skip
-        source = source_of(stream)
-        params = source_params(stats, measured_noise=source is PositionSource.VEHICLE)
-        self.session.restart_observer(params)
-        positions.replay()
-        self.log.position_source = source.value
-        noise = "setting" if source is PositionSource.MOCAP else "measured"
-        self._source_info = {"stream": stream, **stats.to_json(),
-                             "measurement_std_m": params.measurement_std,
-                             "measurement_std_from": noise,
-                             "max_fix_delay_s": params.max_fix_delay_s}  # fmt: skip
-        self.progress(
-            f"position source: {source.value} ({stream}, --position "
-            f"{positions.choice.value}): {stats.rate_hz:.0f} Hz, latency "
-            f"{1e3 * stats.latency_s:.0f} ms, noise "
-            f"{1e3 * params.measurement_std:.1f} mm ({noise})"
-        )
-        return source
 
     def _plan_mission(self) -> Plan:
         if self.member is not None:

@@ -5,7 +5,7 @@ LOCAL_POSITION_NED and ODOMETRY into fixes of their streams; and the
 runner's preflight choosing and measuring a source against a vehicle in
 this process (a `UdpLink` on loopback, pumped through the session's
 receivers, its clock running 4x) that streams motion capture or only its
-own estimate, at its own rate and latency.
+own estimate, at its own rate and latency (`offboard.flight.source_choice`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ from offboard.flight.position_source import (
 )
 from offboard.flight.rejections import Rejections
 from offboard.flight.runner import Runner
+from offboard.flight.source_choice import SourceChoice, choose_source
 from offboard.flight.vehicle_state import VehicleState
+from offboard.guidance.estimation import ObserverParams
 from protocol.codec import Codec
 from protocol.enums import EstimatorType, MavAutopilot, MavComponent, MavType
 from protocol.frames import ned_from_world
@@ -230,8 +232,8 @@ class StreamingVehicle:
             )
 
 
-def choose(position: PositionSource, **vehicle) -> tuple[Runner, PositionSource]:
-    """Connect a runner to a `StreamingVehicle` and run its source choice."""
+def choose(position: PositionSource, **vehicle) -> tuple[Runner, SourceChoice]:
+    """Connect a runner to a `StreamingVehicle`, choose its source, converge."""
     config = FlyConfig(
         mission="table_4_2",
         connect="udpin:127.0.0.1:0",
@@ -239,42 +241,43 @@ def choose(position: PositionSource, **vehicle) -> tuple[Runner, PositionSource]
         position=position,
         preflight_timeout_s=2.0,
     )
-    lines: list[str] = []
-    runner = Runner(config, progress=lines.append)
+    runner = Runner(config)
     fake = StreamingVehicle(runner.link.local_address[1], **vehicle)
     runner.session.receivers.append(fake.pump)
     try:
         runner._connect()
-        source = runner._choose_position_source()
+        choice = choose_source(runner.session, config.preflight_timeout_s)
         runner.session.tick_until(
             runner.session.estimate_ready, 2.0, Outcome.PREFLIGHT_FAILED, "no estimate"
         )
     finally:
         runner.vehicle.close()
         fake.link.close()
-    runner.lines = lines  # type: ignore[attr-defined]
-    return runner, source
+    return runner, choice
 
 
 def test_auto_flies_on_mocap_when_it_streams():
-    runner, source = choose(PositionSource.AUTO, mocap_hz=100.0)
-    assert source is PositionSource.MOCAP and runner.log.position_source == "mocap"
-    assert runner.observer.params.measurement_std == 0.001  # the setting
-    assert any("position source: mocap (ODOMETRY/MOCAP" in x for x in runner.lines)
+    runner, choice = choose(PositionSource.AUTO, mocap_hz=100.0)
+    assert choice.source is PositionSource.MOCAP and choice.stream == MOCAP_STREAM
+    assert runner.observer.params == ObserverParams()  # the settings of before
+    assert choice.describe().startswith(
+        "position source: mocap (ODOMETRY/MOCAP, --position auto): 100 Hz"
+    )
 
 
 def test_auto_flies_on_the_vehicles_estimate_at_its_rate_and_latency():
     """No mocap: LOCAL_POSITION_NED at 25 Hz, 80 ms late, 4 mm noise, measured."""
-    runner, source = choose(
+    runner, choice = choose(
         PositionSource.AUTO,
         mocap_hz=0.0,
         estimate_hz=25.0,
         estimate_latency_s=0.08,
         estimate_noise_m=0.004,
     )
-    assert source is PositionSource.VEHICLE
-    info = runner._source_info
+    assert choice.source is PositionSource.VEHICLE
+    info = choice.to_json()
     assert info["stream"] == LOCAL_POSITION_STREAM
+    assert info["measurement_std_from"] == "measured"
     assert info["rate_hz"] == pytest.approx(25.0, rel=0.15)
     assert info["latency_s"] == pytest.approx(0.08, abs=0.02)
     params = runner.observer.params
@@ -295,6 +298,6 @@ def test_mocap_asked_for_but_absent_fails_preflight_naming_what_was_heard():
 
 
 def test_vehicle_asked_for_ignores_a_streaming_mocap():
-    runner, source = choose(PositionSource.VEHICLE, mocap_hz=100.0)
-    assert source is PositionSource.VEHICLE
-    assert runner.state.positions.stream == LOCAL_POSITION_STREAM
+    runner, choice = choose(PositionSource.VEHICLE, mocap_hz=100.0)
+    assert choice.source is PositionSource.VEHICLE
+    assert choice.stream == runner.state.positions.stream == LOCAL_POSITION_STREAM
