@@ -1,4 +1,9 @@
-"""``offboard fly MISSION --connect URL``: fly a mission on a MAVLink vehicle.
+"""``offboard fly MISSION --connect URL``: fly a mission over MAVLink or CRTP.
+
+``--connect udpin:HOST:PORT`` / ``udpout:HOST:PORT`` flies a PX4-style
+vehicle over MAVLink; ``udp://HOST:PORT`` or ``radio://DEV/CH/RATE/ADDR``
+a Crazyflie over CRTP through cflib (`offboard.flight.link_choice`;
+``--tlog`` then writes a CRTP packet log, `protocol.crtp.packet_log`).
 
 The vehicle flown is ``--vehicle NAME|FILE|px4`` (``docs/vehicles.md``), or
 without it ``--profile NAME``, the Crazyflie of that thrust map (default
@@ -32,12 +37,13 @@ from protocol.errors import ProtocolError
 
 def add_fly_parser(sub) -> None:
     """The ``fly`` subcommand on the ``offboard`` parser."""
-    f = sub.add_parser("fly", help="fly a mission on a MAVLink vehicle")
+    f = sub.add_parser("fly", help="fly a mission on a vehicle (MAVLink or CRTP)")
     f.add_argument("mission", help="mission file or shipped name")
     f.add_argument(
         "--connect",
         default="udpin:0.0.0.0:14540",
-        help="udpin:HOST:PORT (listen) or udpout:HOST:PORT",
+        help="MAVLink: udpin:HOST:PORT (listen) or udpout:HOST:PORT; CRTP through "
+        "cflib: udp://HOST:PORT (a simulator) or radio://0/80/2M/E7E7E7E7E7",
     )
     f.add_argument(
         "--profile",
@@ -60,7 +66,9 @@ def add_fly_parser(sub) -> None:
     )
     f.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
     f.add_argument("--sysid", type=int, help="the vehicle's system id")
-    f.add_argument("--tlog", type=Path, help="write the MAVLink traffic here")
+    f.add_argument("--tlog", type=Path,
+                   help="write the traffic here: a tlog, or over CRTP a CRTP "
+                   "packet log")  # fmt: skip
     f.add_argument("--signing-key", type=Path, help="MAVLink 2 signing key file")
     f.add_argument("--yaw", choices=[m.name.lower() for m in YawMode], default="hold")
     f.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -1,9 +1,14 @@
-"""``offboard fly``: the session that flies a mission over MAVLink.
+"""``offboard fly``: the session that flies a mission over MAVLink or CRTP.
 
+The ``--connect`` URL picks the link (`offboard.flight.link_choice`):
+MAVLink (``udpin:``/``udpout:``) or CRTP through cflib (``udp://``,
+``radio://``); the phases below are the same, their vehicle actions the
+link's (`offboard.flight.mavlink_phases`, `offboard.flight.crtp_phases`).
 Phases, each with a deadline (vehicle seconds unless said otherwise):
 
 1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
-   the first autopilot heard, or ``--sysid``. With ``--vehicle px4`` the
+   the first autopilot heard, or ``--sysid``; over CRTP cflib's connect,
+   the parameters and the log blocks. With ``--vehicle px4`` the
    vehicle model is then read from the vehicle's parameters
    (`offboard.flight.vehicle_params`); any other vehicle is a file, read
    and checked against the mission's ``[vehicle]`` before anything is sent
@@ -16,18 +21,20 @@ Phases, each with a deadline (vehicle seconds unless said otherwise):
    is planned) or hovering near the start; the whole flight is planned.
    A vehicle found armed and in the air (a runner restarted mid-flight) is
    taken over instead and landed (`offboard.flight.takeover`); it is never
-   armed.
+   armed (MAVLink only).
 3. pre-stream: idle setpoints (level, zero thrust) for ``prestream_s``;
-   then OFFBOARD is requested (retried every 0.5 s) and the vehicle armed.
+   then OFFBOARD is requested (retried every 0.5 s) and the vehicle armed
+   (over CRTP the zero setpoints release the thrust lock: no arming).
 4. fly: take-off, mission, hold, landing and touchdown (`offboard.flight_plan`)
    at ``rate_hz`` setpoints per vehicle second (`offboard.flight.session`);
-   then disarm.
+   then disarm (over CRTP: zero setpoints until the motors stop).
 
-Faults in flight -- telemetry silent for ``telemetry_timeout_s``, no
-position fix for ``stale_limit_s``, the vehicle out of OFFBOARD, the
-position error beyond ``tracking_limit_m`` -- end the flight with a named
-`Outcome`: the runner stops sending setpoints and sends one NAV_LAND, so
-the vehicle's own failsafe (its offboard-loss landing) takes over; the
+Faults in flight -- telemetry silent for ``telemetry_timeout_s`` (or the
+CRTP link lost), no position fix for ``stale_limit_s``, the vehicle out of
+OFFBOARD, the position error beyond ``tracking_limit_m`` -- end the flight
+with a named `Outcome`: the runner stops sending setpoints and sends one
+NAV_LAND, so the vehicle's own failsafe (its offboard-loss landing) takes
+over (over CRTP: the Crazyflie's watchdog, level-out then cut); the
 runner never resumes. Ctrl-C (``stop`` set) in flight plans a landing from
 the current state (`offboard.flight.landing`) and flies it before exiting
 (outcome INTERRUPTED). Input that must not be believed is refused and
@@ -40,13 +47,13 @@ from __future__ import annotations
 import gc
 import math
 import threading
-import time
 from collections.abc import Callable
 
 import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.landing import LandingWorker
+from offboard.flight.link_choice import open_vehicle_link, phases_for
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import PositionFixes
@@ -55,12 +62,7 @@ from offboard.flight.session import Session
 from offboard.flight.source_choice import choose_source
 from offboard.flight.summary import FlightLog, FlightSummary
 from offboard.flight.takeover import airborne, take_over
-from offboard.flight.vehicle_link import (
-    OWN_COMPID,
-    OWN_SYSID,
-    SET_MODE_OFFBOARD,
-    VehicleLink,
-)
+from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID, VehicleLink
 from offboard.flight.vehicle_params import read_params
 from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import (
@@ -85,7 +87,6 @@ from offboard.vehicle.file import load_vehicle, resolve_vehicle
 from offboard.vehicle.model import FittedMap, VehicleModel
 from offboard.vehicle.px4 import PX4, PX4_PARAMS, px4_vehicle
 from protocol.codec import Codec
-from protocol.enums import MavCmd
 from protocol.link import UdpLink
 
 _OR_PX4 = f", or {PX4} (read from the vehicle)"
@@ -108,8 +109,8 @@ class Runner:
 
     Raises:
         MissionError, ValueError, OSError, ProtocolError: bad input (mission,
-            vehicle, a mission not fitting the vehicle, key file, link URL),
-            before anything is sent.
+            vehicle, a mission not fitting the vehicle, key file, link URL,
+            what CRTP cannot fly), before anything is sent.
     """
 
     def __init__(
@@ -135,12 +136,12 @@ class Runner:
             self._use_vehicle(load_vehicle(resolve_vehicle(self.vehicle_name, _OR_PX4)))
         self.rejections = Rejections(self.progress)
         positions = PositionFixes(config.position, config.stale_limit_s)
-        self.vehicle = VehicleLink(config.connect, config.sysid, self.rejections,
-                                   config.signing_key, config.tlog,
-                                   positions)  # fmt: skip
+        self.vehicle = open_vehicle_link(config, self.rejections, positions)
         self.log = FlightLog(self.mission.name, self._vehicle_label())
+        self.log.link = self.vehicle.kind.value
         self.session = Session(config, self.vehicle, self.log, self.stop,
                                self.mission.gravity)  # fmt: skip
+        self.phases = phases_for(self.vehicle, self.session, self.progress)
         self.recorder: FlightRecorder | None = None
         if config.record is not None or config.viewer is not None:
             self.recorder = FlightRecorder(config.record, viewer_url=config.viewer)
@@ -206,7 +207,13 @@ class Runner:
 
     @property
     def link(self) -> UdpLink:
-        """The UDP link to the vehicle."""
+        """The UDP link to a MAVLink vehicle.
+
+        Raises:
+            TypeError: over CRTP (cflib owns that socket).
+        """
+        if not isinstance(self.vehicle, VehicleLink):
+            raise TypeError(f"{self.config.connect}: a CRTP link has no UdpLink")
         return self.vehicle.link
 
     @property
@@ -225,16 +232,16 @@ class Runner:
         """Fly; return the summary. Never raises for a fault."""
         outcome = Outcome.COMPLETED
         try:
-            self._connect()
+            self.phases.connect()
             self._read_vehicle()
             self._preflight()
-            self._enter_offboard_and_arm()
+            self._start()
             self._fly()
-            self._disarm()
+            self._finish()
         except FlightEnded as end:
             outcome = end.outcome
             self.log.reason = end.reason
-            self._abandon()
+            self.phases.abandon()
         finally:
             self.vehicle.close()
             if self.target_link is not None:
@@ -249,24 +256,6 @@ class Runner:
             self.recorder.close()
         self.progress(f"outcome: {outcome.value} {self.log.reason}")
         return summary
-
-    def _connect(self) -> None:
-        end = time.monotonic() + self.config.connect_timeout_s
-        next_beat = 0.0
-        while not (self.state.system_id is not None and self.state.clock.synced):
-            if time.monotonic() >= next_beat:  # a udpout link must speak first
-                next_beat = time.monotonic() + 1.0
-                self.vehicle.send_heartbeat()
-            if time.monotonic() > end:
-                limit = self.config.connect_timeout_s
-                raise FlightEnded(
-                    Outcome.NO_VEHICLE, f"no heartbeat within {limit:g} s"
-                )
-            if self.stop.is_set():
-                raise FlightEnded(Outcome.INTERRUPTED, "interrupted while connecting")
-            self.session.receive(0.05)
-        self.vehicle.pin_vehicle()
-        self.progress(f"connected to system {self.state.system_id}")
 
     def _read_vehicle(self) -> None:
         """``--vehicle px4``: the model from the vehicle's parameters.
@@ -302,7 +291,7 @@ class Runner:
             Outcome.PREFLIGHT_FAILED,
             f"no converged estimate on {choice.source.value} fixes",
         )
-        if airborne(self.state):  # a restarted runner: land what is flying
+        if self.phases.takes_over and airborne(self.state):  # a restarted runner
             self._takeover = True
             return
         est = self.session.estimate(self.session.now())
@@ -325,6 +314,7 @@ class Runner:
                 "flight_segments": self.log.segments,
                 "position_source": self.log.position_source,
                 "position_stream": self._source_info,
+                "link": self.log.link,
             })  # fmt: skip
         gc.collect()  # now, on the ground: a full collection later could stall the
         gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
@@ -408,7 +398,8 @@ class Runner:
     def _idle(self, t: float) -> Setpoint:
         return self.guidance.idle(self.session.yaw())
 
-    def _enter_offboard_and_arm(self) -> None:
+    def _start(self) -> None:
+        """Take over a vehicle found flying, or start it (the link's phase)."""
         if self._takeover:
             self.flight, self.log.armed_t = take_over(
                 self.session, self.guidance, self._landing_worker, self.progress
@@ -416,16 +407,8 @@ class Runner:
             self._landing = True
             self.log.segments = [s.name for s in self.flight.segments]
             return  # never arms
-        s = self.session
-        s.tick_until(lambda t: False, self.config.prestream_s, None, "", self._idle)
-        offboard = lambda: self.state.mode == "OFFBOARD"  # noqa: E731
-        armed = lambda: self.state.armed  # noqa: E731
-        s.command_until(MavCmd.DO_SET_MODE, SET_MODE_OFFBOARD, offboard,
-                        Outcome.OFFBOARD_REJECTED, self._idle)  # fmt: skip
-        s.command_until(MavCmd.COMPONENT_ARM_DISARM, (1.0,), armed,
-                        Outcome.ARM_REJECTED, self._idle)  # fmt: skip
-        self.log.armed_t = s.now()
-        self.progress("armed in OFFBOARD")
+        self.phases.start(self._idle)
+        self.log.armed_t = self.session.now()
 
     def _fly(self) -> None:
         assert self.flight is not None
@@ -447,21 +430,15 @@ class Runner:
         done = t - self._flight_t0 >= self.flight.segments[-1].start_t
         return done and bool(self.state.landed)
 
-    def _disarm(self) -> None:
-        self.session.command_until(MavCmd.COMPONENT_ARM_DISARM, (0.0,),
-                                   lambda: not self.state.armed,
-                                   Outcome.DISARM_FAILED, self._idle)  # fmt: skip
+    def _finish(self) -> None:
+        """Disarm (the link's phase), then the outcome of a Ctrl-C or a replan."""
+        self.phases.finish(self._idle)
         self.log.disarmed_t = self.session.now()
         if self.stop.is_set():
             raise FlightEnded(Outcome.INTERRUPTED, "landed and disarmed after Ctrl-C")
         if self.replanning is not None and self.replanning.failed:
             why = "replanning failed: held, landed and disarmed"
             raise FlightEnded(Outcome.REPLAN_FAILED, why)
-
-    def _abandon(self) -> None:
-        """After a fault: no more setpoints; one NAV_LAND so the vehicle lands."""
-        if self.state.armed and self.state.system_id is not None:
-            self.vehicle.send_command(MavCmd.NAV_LAND)
 
     # ---- one flight tick ----------------------------------------------------
 

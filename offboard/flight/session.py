@@ -9,9 +9,11 @@ phase is done or over its deadline, send the setpoint, feed the commanded
 acceleration to the estimator, account the loop's timing, send the
 heartbeat when due, then run the caller's after-tick hook (replanning).
 
-Faults -- telemetry silent for ``telemetry_timeout_s``, and in flight no
-fix for ``stale_limit_s`` or the vehicle out of OFFBOARD -- raise
-`FlightEnded` with their `Outcome`; the runner decides what follows.
+The vehicle is any `offboard.flight.link.Link` (MAVLink or CRTP). Faults --
+the link lost or telemetry silent for ``telemetry_timeout_s``, and in
+flight no fix for ``stale_limit_s`` or the vehicle no longer flying our
+setpoints (out of OFFBOARD) -- raise `FlightEnded` with their `Outcome`;
+the runner decides what follows.
 """
 
 from __future__ import annotations
@@ -24,10 +26,10 @@ from collections.abc import Callable
 import numpy as np
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.link import Link
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import source_of
 from offboard.flight.summary import FlightLog
-from offboard.flight.vehicle_link import VehicleLink
 from offboard.guidance.estimation import (
     Estimate,
     ObserverParams,
@@ -35,7 +37,6 @@ from offboard.guidance.estimation import (
     vehicle_accel_world,
 )
 from offboard.guidance.step import Setpoint
-from protocol.enums import MavCmd
 
 RETRY_S = 0.5
 """A command is sent again every this many vehicle s until it takes effect."""
@@ -45,7 +46,7 @@ SetpointSource = Callable[[float], Setpoint]
 
 
 class Session:
-    """The tick loop of one flight over one `VehicleLink`.
+    """The tick loop of one flight over one `Link`.
 
     Attributes:
         vehicle: the link and the vehicle's state.
@@ -59,7 +60,7 @@ class Session:
     def __init__(
         self,
         config: FlyConfig,
-        vehicle: VehicleLink,
+        vehicle: Link,
         log: FlightLog,
         stop: threading.Event,
         gravity_world: np.ndarray,
@@ -158,30 +159,6 @@ class Session:
             if setpoint is not None and self.after_tick is not None:
                 self.after_tick(t_now, period)
 
-    def command_until(
-        self,
-        command: MavCmd,
-        params: tuple[float, ...],
-        done: Callable[[], bool],
-        outcome: Outcome,
-        setpoint: SetpointSource,
-    ) -> None:
-        """Send ``command`` every `RETRY_S`, streaming, until ``done()``.
-
-        Raises:
-            FlightEnded: ``outcome`` after ``mode_timeout_s``, or a fault.
-        """
-        next_send = [0.0]
-
-        def step(t: float) -> Setpoint:
-            if t >= next_send[0]:
-                self.vehicle.send_command(command, params)
-                next_send[0] = t + RETRY_S
-            return setpoint(t)
-
-        self.tick_until(lambda t: done(), self.config.mode_timeout_s, outcome,
-                        f"command {int(command)} not accepted", step)  # fmt: skip
-
     def _ingest_fixes(self) -> None:
         for fix in self.vehicle.state.take_fixes():
             if not self.observer.initialized:
@@ -199,6 +176,9 @@ class Session:
         c, state = self.config, self.vehicle.state
         if self.stop.is_set() and self.log.armed_t is None:
             raise FlightEnded(Outcome.INTERRUPTED, "interrupted before take-off")
+        lost = self.vehicle.link_lost()
+        if lost is not None:
+            raise FlightEnded(Outcome.TELEMETRY_LOST, lost)
         silent = t - (state.last_telemetry_t or 0.0)
         if silent > c.telemetry_timeout_s:
             raise FlightEnded(
@@ -212,5 +192,6 @@ class Session:
             source = source_of(stream).value if stream else "position"
             why = f"no {source} fix for {age:.3f} s"
             raise FlightEnded(Outcome.ESTIMATOR_STALE, why)
-        if state.mode != "OFFBOARD":
-            raise FlightEnded(Outcome.OFFBOARD_LOST, f"vehicle in {state.mode}")
+        why = self.vehicle.control_lost()
+        if why is not None:
+            raise FlightEnded(Outcome.OFFBOARD_LOST, why)

@@ -126,6 +126,8 @@ class FlightSummary:
         position_source: what the position came from, ``"mocap"`` or
             ``"vehicle"`` (`offboard.flight.position_source`); None when the
             flight ended before one was chosen.
+        link: the protocol flown over, ``"mavlink"`` or ``"crtp"``
+            (`offboard.flight.link.LinkKind`).
     """
 
     outcome: Outcome
@@ -147,6 +149,7 @@ class FlightSummary:
     replan: Mapping[str, object] | None = None
     rejected: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
     position_source: str | None = None
+    link: str | None = None
 
     def to_json(self) -> dict[str, object]:
         """The JSON object of ``offboard fly --json`` (``outcome`` first)."""
@@ -172,6 +175,7 @@ class FlightSummary:
             out["replan"] = dict(self.replan)
         out["rejected"] = {k: dict(v) for k, v in self.rejected.items()}
         out["position_source"] = self.position_source
+        out["link"] = self.link
         return out
 
     def text_lines(self) -> list[str]:
@@ -197,6 +201,7 @@ class FlightLog:
     reason: str = ""
     segments: list[str] = field(default_factory=list)
     position_source: str | None = None
+    link: str | None = None
     _fuel_tick: tuple[float, float] | None = None
 
     def add_tick(
@@ -269,4 +274,5 @@ class FlightLog:
             replan=replan,
             rejected=rejected or {},
             position_source=self.position_source,
+            link=self.link,
         )

@@ -35,9 +35,10 @@ from collections.abc import Callable
 import numpy as np
 
 from offboard.flight.landing import LandingWorker
+from offboard.flight.mavlink_phases import command_until
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import Session, SetpointSource
-from offboard.flight.vehicle_link import SET_MODE_OFFBOARD
+from offboard.flight.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
 from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import FlightPlan, Reference
 from offboard.guidance.step import Guidance, Setpoint
@@ -97,7 +98,9 @@ def take_over(
     progress("vehicle armed and in the air: taking over to land it")
     hold = hold_current_state(session, guidance, landing.mission.gravity)
     session.tick_until(lambda t: False, TAKEOVER_PRESTREAM_S, None, "", hold)
-    state = session.vehicle.state
+    link = session.vehicle
+    assert isinstance(link, VehicleLink)  # MAVLink only (MavlinkPhases.takes_over)
+    state = link.state
 
     def switched() -> bool:
         ack = state.take_ack(MavCmd.DO_SET_MODE)
@@ -105,8 +108,8 @@ def take_over(
             state.mode = "OFFBOARD"  # the heartbeat will say so later
         return state.mode == "OFFBOARD"
 
-    session.command_until(MavCmd.DO_SET_MODE, SET_MODE_OFFBOARD, switched,
-                          Outcome.OFFBOARD_REJECTED, hold)  # fmt: skip
+    command_until(session, link, MavCmd.DO_SET_MODE, SET_MODE_OFFBOARD, switched,
+                  Outcome.OFFBOARD_REJECTED, hold)  # fmt: skip
     t = session.now()
     est = session.estimate(t)
     landing.start(est.position_world, est.velocity_world, 0.0)

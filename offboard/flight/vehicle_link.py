@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from offboard.flight.link import LinkKind
 from offboard.flight.position_source import PositionFixes
 from offboard.flight.rejections import Rejections
 from offboard.flight.vehicle_state import VehicleState
@@ -41,7 +42,7 @@ SET_MODE_OFFBOARD = (1.0, float(Px4MainMode.OFFBOARD))
 
 
 class VehicleLink:
-    """One vehicle over one UDP link.
+    """One vehicle over one UDP link (a `offboard.flight.link.Link`).
 
     Args:
         connect: ``udpin:HOST:PORT`` (listen) or ``udpout:HOST:PORT``.
@@ -66,11 +67,19 @@ class VehicleLink:
         if signing_key is not None:
             signing = SigningConfig(key=load_signing_key(signing_key))
         self._tlog = TlogWriter(tlog) if tlog else None
+        self._tlog_path = tlog
         codec = Codec(OWN_SYSID, OWN_COMPID, signing)
         self.link = UdpLink(connect, codec, self._tlog)
         self.rejections = rejections
         self.state = VehicleState(sysid, rejections, positions)
         self._next_heartbeat = 0.0
+
+    kind = LinkKind.MAVLINK
+
+    @property
+    def packet_log(self) -> Path | None:
+        """The tlog, or None."""
+        return self._tlog_path
 
     def receive(self, timeout_s: float) -> None:
         """Take what arrives within ``timeout_s`` wall s into `state`."""
@@ -123,6 +132,15 @@ class VehicleLink:
                          autopilot=MavAutopilot.INVALID, base_mode=0,
                          custom_mode=0, system_status=MavState.ACTIVE)  # fmt: skip
         self.link.send(beat)
+
+    def control_lost(self) -> str | None:
+        """``vehicle in MODE`` when the vehicle is out of OFFBOARD, else None."""
+        mode = self.state.mode
+        return None if mode == "OFFBOARD" else f"vehicle in {mode}"
+
+    def link_lost(self) -> str | None:
+        """None: over MAVLink a lost link is telemetry silence (the session's check)."""
+        return None
 
     def rejected(self) -> dict[str, dict[str, int]]:
         """Refused input: the codec's (undecodable) and the state's (unbelievable)."""

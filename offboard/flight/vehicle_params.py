@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import RETRY_S, Session
+from offboard.flight.vehicle_link import VehicleLink
 
 
 def read_params(
@@ -35,7 +36,9 @@ def read_params(
         FlightEnded: VEHICLE_PARAMS_FAILED naming the unanswered ones; or a
             fault of the session (telemetry lost).
     """
-    state, link = session.vehicle.state, session.vehicle
+    link = session.vehicle
+    assert isinstance(link, VehicleLink)  # PX4 parameters are MAVLink
+    state = link.state
     asked: Counter[str] = Counter()
     next_ask = dict.fromkeys(names, -float("inf"))
 

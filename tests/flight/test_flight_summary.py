@@ -26,9 +26,10 @@ FLY_JSON_KEYS = [
     "takeover",
     "rejected",
     "position_source",
+    "link",
 ]
 """``offboard fly --json``'s keys in their order (the command line's contract;
-``position_source`` came later, appended)."""
+``position_source`` and ``link`` came later, appended)."""
 LOOP = LoopSummary(
     ticks=1500,
     rate_hz=99.8,
@@ -59,6 +60,7 @@ def summary(**changes) -> FlightSummary:
         loop=LOOP,
         rejected={"decode": {"bad_crc": 3}, "input": {}},
         position_source="vehicle",
+        link="mavlink",
     )
     return FlightSummary(**(values | changes))
 
@@ -75,6 +77,8 @@ def test_fly_json_has_its_keys_in_order_outcome_first():
     assert doc["fuel_used"] == 18.9 and doc["flight_time_s"] == 14.5
     assert doc["position_source"] == "vehicle"
     assert summary(position_source=None).to_json()["position_source"] is None
+    assert doc["link"] == "mavlink"
+    assert summary(link="crtp").to_json()["link"] == "crtp"
 
 
 def test_replan_appears_only_with_replanning_before_rejected():
@@ -85,6 +89,7 @@ def test_replan_appears_only_with_replanning_before_rejected():
         "replan",
         "rejected",
         "position_source",
+        "link",
     ]
     assert doc["replan"] == replan and doc["replan"] is not replan  # a copy
     assert doc["takeover"] is True

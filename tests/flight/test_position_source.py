@@ -245,7 +245,7 @@ def choose(position: PositionSource, **vehicle) -> tuple[Runner, SourceChoice]:
     fake = StreamingVehicle(runner.link.local_address[1], **vehicle)
     runner.session.receivers.append(fake.pump)
     try:
-        runner._connect()
+        runner.phases.connect()
         choice = choose_source(runner.session, config.preflight_timeout_s)
         runner.session.tick_until(
             runner.session.estimate_ready, 2.0, Outcome.PREFLIGHT_FAILED, "no estimate"

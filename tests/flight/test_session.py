@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.mavlink_phases import command_until
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.rejections import Rejections
 from offboard.flight.session import RETRY_S, Session
@@ -256,17 +257,18 @@ def test_a_stop_before_take_off_is_interrupted(flight):
 def test_a_command_is_repeated_until_it_takes_effect(flight):
     session, vehicle = flight
     session.config = dataclasses.replace(session.config, mode_timeout_s=1.2)
-    session.command_until(
-        MavCmd.COMPONENT_ARM_DISARM, (1.0,), lambda: len(vehicle.commands) >= 2,
-        Outcome.ARM_REJECTED, lambda t: LEVEL_SETPOINT,
+    command_until(
+        session, session.vehicle, MavCmd.COMPONENT_ARM_DISARM, (1.0,),
+        lambda: len(vehicle.commands) >= 2, Outcome.ARM_REJECTED,
+        lambda t: LEVEL_SETPOINT,
     )  # fmt: skip
     first, second = vehicle.commands
     assert first.command == MavCmd.COMPONENT_ARM_DISARM and first.param1 == 1.0
     streamed = [sp.time_boot_ms for sp in vehicle.setpoints]
     assert len(streamed) >= 0.8 * RETRY_S / PERIOD  # setpoints went on meanwhile
     with pytest.raises(FlightEnded) as ended:
-        session.command_until(
-            MavCmd.DO_SET_MODE, (1.0, 6.0), lambda: False,
+        command_until(
+            session, session.vehicle, MavCmd.DO_SET_MODE, (1.0, 6.0), lambda: False,
             Outcome.OFFBOARD_REJECTED, lambda t: LEVEL_SETPOINT,
         )  # fmt: skip
     assert ended.value.outcome is Outcome.OFFBOARD_REJECTED

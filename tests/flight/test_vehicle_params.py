@@ -73,7 +73,7 @@ def read(
     fake = ParamVehicle(runner.link.local_address[1], params, ignore_first)
     runner.session.receivers.append(fake.pump)
     try:
-        runner._connect()
+        runner.phases.connect()
         runner._read_vehicle()
     finally:
         runner.vehicle.close()

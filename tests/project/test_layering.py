@@ -29,7 +29,10 @@ def imported_packages(folder: str) -> dict[str, set[str]]:
         ("offboard", {"sitl"}),
         ("sitl", {"offboard"}),
         ("protocol", {"offboard", "sitl"}),
-        ("offboard/planning", {"protocol", "sitl", "pymavlink", "rerun", "socket"}),
+        (
+            "offboard/planning",
+            {"protocol", "sitl", "pymavlink", "cflib", "rerun", "socket"},
+        ),
     ],
 )
 def test_forbidden_imports(folder, forbidden):

@@ -1,0 +1,108 @@
+"""The --connect URL picks the link (offboard.flight.link_choice), in one place."""
+
+import pytest
+
+from offboard.flight.config import FlyConfig
+from offboard.flight.crtp_link import CrtpLink
+from offboard.flight.link import LinkKind
+from offboard.flight.link_choice import (
+    check_crtp_config,
+    count_up,
+    link_kind,
+    open_vehicle_link,
+    parse_crtp_uri,
+)
+from offboard.flight.position_source import PositionFixes, PositionSource
+from offboard.flight.rejections import Rejections
+from offboard.flight.runner import Runner
+from offboard.flight.vehicle_link import VehicleLink
+from protocol.errors import ProtocolError
+
+
+@pytest.mark.parametrize(
+    ("url", "kind"),
+    [
+        ("udpin:0.0.0.0:14540", LinkKind.MAVLINK),
+        ("udpout:127.0.0.1:14540", LinkKind.MAVLINK),
+        ("udp://127.0.0.1:19850", LinkKind.CRTP),
+        ("udp://localhost:19851", LinkKind.CRTP),
+        ("radio://0/80/2M/E7E7E7E7E7", LinkKind.CRTP),
+        ("radio://0/80/250K", LinkKind.CRTP),
+        ("radio://1/125/1M/E7E7E7E701?rate_limit=100", LinkKind.CRTP),
+    ],
+)
+def test_the_scheme_picks_the_link(url, kind):
+    assert link_kind(url) is kind
+
+
+@pytest.mark.parametrize(
+    ("url", "says"),
+    [
+        ("udp://127.0.0.1", "expected udpin:HOST:PORT"),  # cflib needs the port
+        ("udp://127.0.0.1:0", "port 0"),
+        ("udp://127.0.0.1:70000", "port 70000"),
+        ("radio://0/126/2M", "channel 126"),
+        ("radio://0/80/3M", "radio://DEV/CHANNEL/RATE"),
+        ("radio://0/80/2M/XYZ", "radio://DEV/CHANNEL/RATE"),
+        ("usb://0", "udp://HOST:PORT"),
+        ("udp:127.0.0.1:14540", "legacy 'udp:' is ambiguous"),
+        ("tcp://1.2.3.4:5", "radio://DEV/CHANNEL/RATE"),
+    ],
+)
+def test_a_bad_url_names_every_form(url, says):
+    with pytest.raises(ProtocolError) as raised:
+        link_kind(url)
+    assert says in str(raised.value)
+    assert url in str(raised.value)
+
+
+def test_a_base_url_counts_up_for_a_swarm():
+    assert count_up("udp://127.0.0.1:19850", 3) == "udp://127.0.0.1:19853"
+    assert count_up("udpin:0.0.0.0:14540", 2) == "udpin:0.0.0.0:14542"
+    with pytest.raises(ProtocolError, match="one --connect URI per vehicle"):
+        count_up("radio://0/80/2M/E7E7E7E7E7", 1)
+    assert parse_crtp_uri("udp://h:1").port == 1
+
+
+def test_open_vehicle_link_makes_the_link_of_the_url(tmp_path):
+    positions = PositionFixes(PositionSource.AUTO)
+    crtp = open_vehicle_link(
+        FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850",
+                  tlog=tmp_path / "f.crtplog"), Rejections(), positions,
+    )  # fmt: skip
+    assert isinstance(crtp, CrtpLink) and crtp.kind is LinkKind.CRTP
+    assert crtp.packet_log == tmp_path / "f.crtplog"
+    crtp.close()  # never opened: nothing sent, the log closed
+    mav = open_vehicle_link(
+        FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0"), Rejections(),
+        positions,
+    )  # fmt: skip
+    assert isinstance(mav, VehicleLink) and mav.kind is LinkKind.MAVLINK
+    mav.close()
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        ({"vehicle": "px4"}, "--vehicle px4 over CRTP"),
+        ({"position": PositionSource.MOCAP}, "--position mocap over CRTP"),
+        ({"signing_key": "key.hex"}, "--signing-key"),
+    ],
+)
+def test_what_crtp_cannot_fly_is_refused_before_anything_is_sent(change, says):
+    config = FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850", **change)
+    with pytest.raises(ValueError, match=says):
+        check_crtp_config(config)
+    with pytest.raises(ValueError, match=says):
+        Runner(config)
+
+
+def test_a_runner_over_crtp_says_so_and_has_no_udp_link():
+    runner = Runner(FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850"))
+    try:
+        assert runner.log.link == "crtp"
+        assert runner.phases.takes_over is False
+        with pytest.raises(TypeError, match="CRTP"):
+            runner.link  # noqa: B018
+    finally:
+        runner.vehicle.close()
