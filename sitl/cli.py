@@ -134,9 +134,9 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
 
 
 def with_crtp(config: FleetConfig, a: argparse.Namespace) -> FleetConfig:
-    """A fleet's config with ``--crtp`` (a port per vehicle); no ``--link none``."""
-    if a.link == NONE_URL:
-        raise ValueError(f"--link none: not supported with --vehicles {a.vehicles}")
+    """A fleet's config with ``--crtp``: a port per vehicle (``--link none``: only)."""
+    if a.link == NONE_URL and not a.crtp:
+        raise ValueError("--link none: expected --crtp (the vehicles must speak)")
     return dataclasses.replace(config, crtp=a.crtp)
 
 

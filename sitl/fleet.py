@@ -19,7 +19,10 @@ Links, two layouts:
   its master link.
 
 CRTP (``crtp``, `sitl.crtp`): vehicle k (0-based) gets its own CRTP port,
-``crtp``'s port + k, as CrazySim numbers its drones (19850 + k).
+``crtp``'s port + k, as CrazySim numbers its drones (19850 + k). A vehicle
+whose link is ``none`` speaks CRTP only, as a lone ``sitl --link none``
+does: no MAVLink socket, no PX4 state machine or control tick, its motors
+enabled at boot (a Crazyflie 2 auto-arms) and owned by its CRTP port.
 
 Contact: when two vehicles' centres come closer than ``contact_radius_m``
 both crash: the state machine is disarmed by force and the vehicle latches
@@ -43,6 +46,7 @@ from protocol.messages import StatusText
 from protocol.signing import SigningConfig, load_signing_key
 from sitl.clock import VehicleClock
 from sitl.crtp.endpoint import CrtpEndpoint
+from sitl.crtp.no_mavlink import NONE_URL, NoMavlinkLink
 from sitl.crtp.transport import offset_url
 from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
 from sitl.physics.estimate import EstimateConfig, StateEstimate
@@ -88,7 +92,10 @@ class FleetConfig:
         if len(set(ids)) != len(ids) or not all(1 <= i <= 255 for i in ids):
             raise ValueError(f"fleet system ids = {ids}: expected distinct 1..255")
         links = [v.link for v in self.vehicles]
-        if not self.one_link and len(set(links)) != len(links):
+        if NONE_URL in links and self.one_link:
+            raise ValueError("fleet link none: not with one_link (no link to share)")
+        mavlink = [link for link in links if link != NONE_URL]
+        if not self.one_link and len(set(mavlink)) != len(mavlink):
             raise ValueError(f"fleet links = {links}: expected one link per vehicle")
 
 
@@ -98,7 +105,7 @@ class _Member:
     def __init__(
         self,
         spec: FleetVehicle,
-        link: UdpLink | None,
+        link: UdpLink | NoMavlinkLink | None,
         signing: SigningConfig | None,
         config: FleetConfig,
         index: int,
@@ -117,11 +124,16 @@ class _Member:
         ids = self.server.config
         self.codec = Codec(ids.system_id, ids.component_id, signing)
         self.mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
+        self.speaks_mavlink = spec.link != NONE_URL
+        if not self.speaks_mavlink:
+            link = NoMavlinkLink()
+            v.set_motors_enabled(True)  # no PX4 layer: a CF2 auto-arms
         self.link = link or UdpLink(spec.link, self.codec)
         self.crtp = None
         if config.crtp is not None:
             url = offset_url(config.crtp, index)
-            self.crtp = CrtpEndpoint(url, v, self.estimate.at)
+            self.crtp = CrtpEndpoint(url, v, self.estimate.at,
+                                     owns_motors=not self.speaks_mavlink)  # fmt: skip
 
     def send(self, out: list[Outgoing]) -> None:
         for o in out:
@@ -138,6 +150,8 @@ class Fleet:
     """M emulated vehicles on one clock, a link each or one link for all."""
 
     def __init__(self, config: FleetConfig):
+        if config.crtp is None and any(v.link == NONE_URL for v in config.vehicles):
+            raise ValueError("fleet link none: expected crtp (the vehicle must speak)")
         self.config = config
         signing = None
         if config.signing_key is not None:
@@ -151,7 +165,9 @@ class Fleet:
             _Member(spec, shared, signing, config, k)
             for k, spec in enumerate(config.vehicles)
         ]
-        self.links = list({id(m.link): m.link for m in self.members}.values())
+        self.links = list(
+            {id(m.link): m.link for m in self.members if m.speaks_mavlink}.values()
+        )
         self.contacts = ContactMonitor(
             [m.spec.system_id for m in self.members], config.contact_radius_m
         )
@@ -187,7 +203,9 @@ class Fleet:
         while self.t + 5e-4 < until:
             stop = until
             for m in members:
-                stop = min(stop, m.server.next_event(), m.mocap.next_sample_t)
+                stop = min(stop, m.mocap.next_sample_t)
+                if m.speaks_mavlink:
+                    stop = min(stop, m.server.next_event())
                 if m.crtp is not None:
                     stop = min(stop, m.crtp.next_event())
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - self.t) / dt)))
@@ -206,6 +224,8 @@ class Fleet:
             m.send([server.mocap_message(sample.t_sample, sample.position_world)])
         if m.crtp is not None:
             m.crtp.push(now)
+        if not m.speaks_mavlink:
+            return
         if server.control_due(now):
             server.control(now)
             for event in server.take_events():

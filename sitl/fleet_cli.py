@@ -6,7 +6,9 @@
 Vehicle k (1..M) gets system id k, the k-th start and the k-th link; without
 ``--links`` vehicle k sends to ``--link``'s port + k - 1 (PX4's
 multi-vehicle convention). ``--one-link`` puts every vehicle on ``--link``
-(one socket; messages are routed by target system id).
+(one socket; messages are routed by target system id). ``--link none``
+(with ``--crtp``): every vehicle speaks CRTP only, vehicle k on the CRTP
+port + k - 1.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 
 from protocol.link import parse_udp_url
+from sitl.crtp.no_mavlink import NONE_URL
 from sitl.fleet import FleetConfig, FleetVehicle
 from sitl.physics.contact import DEFAULT_RADIUS_M
 from sitl.physics.mocap import MocapConfig
@@ -57,7 +60,9 @@ def _per_vehicle(name: str, values: list, m: int) -> list:
 
 
 def fleet_links(link: str, m: int) -> list[str]:
-    """``link`` with its port counted up for vehicles 1..m."""
+    """``link`` with its port counted up for vehicles 1..m (``none`` for each)."""
+    if link == NONE_URL:
+        return [NONE_URL] * m
     url = parse_udp_url(link)
     return [f"{url.mode}:{url.host}:{url.port + k}" for k in range(m)]
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from offboard.cli.common import EXIT_BAD_INPUT, EXIT_OK, stop_on_signals
 from offboard.demo import run_demo
+from offboard.flight.link import LinkKind
 from offboard.mission.model import MissionError
 from offboard.recording import viewer_command
 from offboard.recording.report import render_report
@@ -21,6 +22,10 @@ def add_recording_parsers(sub) -> None:
     d.add_argument("--out", type=Path, default=Path("demo-out"), help="output folder")
     d.add_argument("--mission", default="table_4_2", help="shipped mission name")
     d.add_argument("--speed", type=float, default=2.0, help="SITL speed-up factor")
+    d.add_argument("--link", choices=[k.value for k in LinkKind],
+                   default=LinkKind.MAVLINK.value,
+                   help="fly over MAVLink, or over CRTP through cflib (a CRTP-only "
+                   "SITL; flight.crtplog instead of flight.tlog)")  # fmt: skip
     r = sub.add_parser("report", help="render the thesis figures of a recording")
     r.add_argument("recording", type=Path)
     r.add_argument("--out", type=Path, help="folder (default: next to the file)")
@@ -33,7 +38,8 @@ def run_demo_command(args: argparse.Namespace) -> int:
     stop = threading.Event()
     stop_on_signals(stop)
     try:
-        outcome, files = run_demo(args.out, args.mission, args.speed, print, stop)
+        outcome, files = run_demo(args.out, args.mission, args.speed, print, stop,
+                                  LinkKind(args.link))  # fmt: skip
     except (MissionError, ValueError) as exc:
         print(f"offboard: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

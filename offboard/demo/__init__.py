@@ -1,8 +1,8 @@
 """``offboard demo``: a whole flight on the embedded SITL, every file written.
 
 `run_demo` flies a single mission (`offboard.demo.single`) or, for a swarm
-file, the swarm on the fleet SITL (`offboard.demo.swarm`); both start the
-emulator through `offboard.demo.sitl_process`.
+file, the swarm on the fleet SITL (`offboard.demo.swarm`), over MAVLink or
+CRTP (``link``); both start the emulator through `offboard.demo.sitl_process`.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from pathlib import Path
 
 from offboard.demo.single import run_single_demo
 from offboard.demo.swarm import run_swarm_demo
+from offboard.flight.link import LinkKind
 from offboard.flight.outcome import Outcome
 from offboard.mission.swarm_file import is_swarm_file
 
@@ -23,11 +24,14 @@ def run_demo(
     speed: float = 2.0,
     progress: Callable[[str], None] = print,
     stop: threading.Event | None = None,
+    link: LinkKind = LinkKind.MAVLINK,
 ) -> tuple[Outcome, list[Path]]:
     """Fly ``mission`` (or a swarm file) on a fresh SITL; the outcome and the files."""
     if is_swarm_file(mission):
+        if link is not LinkKind.MAVLINK:
+            raise ValueError(f"--link {link.value}: swarm demos fly over MAVLink only")
         return run_swarm_demo(out, mission, speed, progress, stop)
-    return run_single_demo(out, mission, speed, progress, stop)
+    return run_single_demo(out, mission, speed, progress, stop, link)
 
 
 __all__ = ["run_demo"]
