@@ -16,6 +16,16 @@ Keys are named the way TOML writes them: ``name`` at the top level,
 ``[vehicle].mass`` in a table, ``[controller.roll_rate].kp`` in a sub-table
 and ``[[waypoints]][1].time`` in the second table of an array of tables.
 
+Every file is read within two limits before anything is built from it:
+its size (`read_toml`'s ``max_bytes``, checked while reading) and its
+nesting (``max_depth``: arrays, inline tables, tables and dotted keys,
+each one level). The nesting of arrays and inline tables is measured on
+the raw text before it is parsed (`value_nesting`), because the parser
+recurses once per level and a deep enough file would end in a
+RecursionError; the nesting of tables is measured on the parsed document
+(`document_depth`, without recursion). A long value is shown shortened in
+the messages (`shown`).
+
 It lives in ``protocol/`` because ``offboard/`` and ``sitl/`` share nothing
 else; it knows no file format, only TOML's types.
 """
@@ -23,6 +33,7 @@ else; it knows no file format, only TOML's types.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Iterable
 from pathlib import Path
@@ -32,6 +43,14 @@ MISSING = "a value (the key is required)"
 """What a missing required key is reported as expecting."""
 MISSING_TABLE = "a section (it is required)"
 """What a missing required table is reported as expecting."""
+MAX_BYTES = 1 << 20
+"""Default size limit of a config file, bytes (1 MiB; the shipped ones are
+under 5 kB)."""
+MAX_DEPTH = 16
+"""Default nesting limit of a config file, levels (the shipped ones nest at
+most 5 deep: a swarm file's ``[[vehicles]][0].waypoints[0].position``)."""
+SHOWN_CHARS = 160
+"""A value's repr longer than this is shortened in the messages (`shown`)."""
 
 
 class InputError(ValueError):
@@ -55,11 +74,23 @@ class InputError(ValueError):
         self.expected = expected
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key} = {value!r}: expected {expected}")
+        super().__init__(f"{where}{key} = {shown(value)}: expected {expected}")
 
     def with_source(self, source: str) -> Self:
         """The same error attributed to ``source`` (a file, or ``file:line``)."""
         return type(self)(self.key, self.value, self.expected, source)
+
+
+def shown(value: object) -> str:
+    """``repr(value)``, cut to `SHOWN_CHARS` with its length when it is longer.
+
+    A 10 000-element list in a message would bury the key and the limit.
+    """
+    text = repr(value)
+    if len(text) <= SHOWN_CHARS:
+        return text
+    size = f"{len(value)} items, " if isinstance(value, list | dict) else ""
+    return f"{text[: SHOWN_CHARS - 40]}... ({size}{len(text)} characters)"
 
 
 def is_finite_number(value: object) -> bool:
@@ -69,29 +100,204 @@ def is_finite_number(value: object) -> bool:
     return math.isfinite(value)
 
 
-def read_toml(path: str | Path, error: type[InputError] = InputError) -> dict[str, Any]:
-    """The parsed TOML document at ``path``.
+def read_toml(
+    path: str | Path,
+    error: type[InputError] = InputError,
+    *,
+    max_bytes: int = MAX_BYTES,
+    max_depth: int = MAX_DEPTH,
+) -> dict[str, Any]:
+    """The parsed TOML document at ``path``, read within a size and a nesting limit.
 
     Args:
         path: The file (TOML is UTF-8 text).
         error: The `InputError` subclass to raise.
+        max_bytes: The largest file accepted, bytes; no more than one byte
+            beyond it is ever read (a device or a pipe is refused too).
+        max_depth: The deepest nesting accepted (`value_nesting` on the raw
+            text, then `document_depth`), levels.
 
     Returns:
         The document's top-level table.
 
     Raises:
-        InputError: As ``error``, key ``(file)``, with ``path`` as source,
-            if the file cannot be read, is not UTF-8 or is not valid TOML.
+        InputError: As ``error``, with ``path`` as source: key ``(file)`` if
+            the file cannot be read, is larger than ``max_bytes``, is not
+            UTF-8 or is not valid TOML; the key where the nesting passes
+            ``max_depth`` (its line for the raw text) if it nests deeper.
     """
+    source = str(path)
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
+            data = f.read(max_bytes + 1)
     except OSError as exc:
-        raise error("(file)", exc.strerror, "a readable file", str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise error("(file)", str(exc), "valid TOML", str(path)) from None
+        raise error("(file)", exc.strerror, "a readable file", source) from None
+    if len(data) > max_bytes:
+        raise error(
+            "(file)",
+            f"more than {max_bytes} bytes",
+            f"a file of at most {max_bytes} bytes ({max_bytes / 2**20:g} MiB)",
+            source,
+        )
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error("(file)", str(exc), "a UTF-8 text file", str(path)) from None
+        raise error("(file)", str(exc), "a UTF-8 text file", source) from None
+    depth, where = value_nesting(text)
+    if depth > max_depth:
+        raise error(
+            where,
+            f"arrays or inline tables nested {depth} deep",
+            f"at most {max_depth} levels of nesting",
+            source,
+        )
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error("(file)", str(exc), "valid TOML", source) from None
+    except RecursionError:  # not reached: value_nesting bounds the recursion
+        raise error("(file)", "nested too deep", "valid TOML", source) from None
+    depth, where = document_depth(doc, max_depth)
+    if depth > max_depth:
+        raise error(
+            where,
+            f"tables, arrays and dotted keys nested {depth} deep",
+            f"at most {max_depth} levels of nesting",
+            source,
+        )
+    return doc
+
+
+def value_nesting(text: str) -> tuple[int, str]:
+    """The deepest nesting of arrays and inline tables in raw TOML, and where.
+
+    A scan of the text as TOML tokenises it: brackets and braces count
+    outside strings (basic, literal and both multi-line kinds, escapes
+    honoured) and comments; a ``[`` that opens a line outside any value is
+    a table header and does not count. It is what the parser recurses
+    over, so a text it passes never recurses deeper than its result.
+
+    Args:
+        text: The TOML document.
+
+    Returns:
+        (depth, the key whose value first reaches it, as the errors name
+        keys, with its line: ``[vehicle].mass (line 7)``); (0, "") for a
+        document without arrays or inline tables.
+    """
+    depth, deepest, where = 0, 0, ""
+    line, line_begin, table, key = 1, 0, "", ""
+    seen: dict[str, int] = {}  # array-of-tables headers so far, for [[a]][i]
+    i, n = 0, len(text)
+    while (found := _TOKENS.search(text, i)) is not None:
+        j = found.start()
+        c = text[j]
+        i = j + 1
+        if c == "\n":
+            line, line_begin = line + 1, i
+        elif c == "#" or (c == "[" and depth == 0 and not text[line_begin:j].strip()):
+            end = text.find("\n", j)  # a comment, or a table header: to the line end
+            i = n if end < 0 else end
+            if c == "[":
+                table = _header_label(text[j:i], seen)
+        elif c == "=":
+            if depth == 0:
+                key = text[line_begin:j].strip()
+        elif c in "\"'":
+            i, lines = _string_end(text, j)
+            if lines:
+                line, line_begin = line + lines, text.rfind("\n", 0, i) + 1
+        elif c in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                where = f"{table}.{key}" if table else key
+                where += f" (line {line})"
+        else:
+            depth = max(0, depth - 1)
+    return deepest, where
+
+
+def _header_label(header: str, seen: dict[str, int]) -> str:
+    """A table header as the errors name its table: ``[a.b]``, ``[[a]][2]``."""
+    body = header.split("#")[0].strip()
+    if not body.startswith("[["):
+        return body
+    seen[body] = seen.get(body, -1) + 1
+    return f"{body}[{seen[body]}]"
+
+
+_TOKENS = re.compile(r"[\n#=\"'\[\]{}]")
+"""What `value_nesting` stops at: newlines, comments, ``=``, quotes, brackets."""
+_STRING_STOPS = {
+    ('"', False): re.compile(r'["\\\n]'),
+    ('"', True): re.compile(r'["\\]'),
+    ("'", False): re.compile(r"['\n]"),
+    ("'", True): re.compile(r"'"),
+}
+"""(quote, multi-line) -> what can end a string or escape within it."""
+
+
+def _string_end(text: str, i: int) -> tuple[int, int]:
+    """Where the string opening at ``text[i]`` ends, and the newlines it spans.
+
+    Multi-line strings (three quotes) end after the next run of three or
+    more of their quotes (up to two of which TOML counts as content);
+    single-line ones after their quote or at the end of the line (an error
+    the parser reports there). Backslash escapes only in basic strings.
+    """
+    quote = text[i]
+    multi = text.startswith(quote * 3, i)
+    stops = _STRING_STOPS[quote, multi]
+    j, n = i + (3 if multi else 1), len(text)
+    while (found := stops.search(text, j)) is not None:
+        j = found.start()
+        c = text[j]
+        if c == "\\":
+            j += 2
+        elif c == "\n":
+            return j, 0
+        elif not multi:
+            return j + 1, 0
+        elif text.startswith(quote * 3, j):
+            while j < n and text[j] == quote:  # the closing run
+                j += 1
+            return j, text.count("\n", i, j)
+        else:
+            j += 1
+    return n, text.count("\n", i, n)
+
+
+def document_depth(doc: dict[str, Any], limit: int) -> tuple[int, str]:
+    """How deep a parsed document nests, and the first key deeper than ``limit``.
+
+    Every table and array below the top level is one level; a dotted key
+    or a sub-table header (``[a.b.c]``) makes one table per part. No
+    recursion: a stack of (value, depth, path).
+
+    Args:
+        doc: The parsed document.
+        limit: Depth beyond which the key is reported.
+
+    Returns:
+        (deepest level, the dotted path of the first value deeper than
+        ``limit``, or "" when none is).
+    """
+    deepest, where = 0, ""
+    stack: list[tuple[Any, int, str]] = [(doc, 0, "")]
+    while stack:
+        value, depth, path = stack.pop()
+        deepest = max(deepest, depth)
+        if depth > limit and not where:
+            where = path
+        if isinstance(value, dict):
+            items = [(f"{path}.{k}" if path else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            items = [(f"{path}[{k}]", v) for k, v in enumerate(value)]
+        else:
+            continue
+        stack.extend((v, depth + 1, p) for p, v in items if isinstance(v, dict | list))
+    return deepest, where
 
 
 class TableReader:
@@ -179,13 +385,17 @@ class TableReader:
             raise self.error(label, value, "a table", self.source)
         return TableReader(value, label=label, source=self.source, error=self.error)
 
-    def tables(self, key: str, *, non_empty: bool = False) -> list[TableReader]:
+    def tables(
+        self, key: str, *, non_empty: bool = False, max_count: int | None = None
+    ) -> list[TableReader]:
         """The array of tables ``key`` (``[[key]]``), one reader per table.
 
         Args:
             key: The array's key.
             non_empty: Require at least one table (else a missing array is
                 an empty one).
+            max_count: The most tables accepted, if any; checked on the
+                parsed list before any reader is made.
 
         Returns:
             Readers labelled ``[[key]][0]``, ``[[key]][1]``, ...
@@ -199,6 +409,13 @@ class TableReader:
             or not all(isinstance(t, dict) for t in value)
         ):
             raise self.error(label, value, expected, self.source)
+        if max_count is not None and len(value) > max_count:
+            raise self.error(
+                label,
+                value,
+                f"at most {max_count} tables (it has {len(value)})",
+                self.source,
+            )
         return [
             TableReader(t, label=f"{label}[{i}]", source=self.source, error=self.error)
             for i, t in enumerate(value)

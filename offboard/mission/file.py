@@ -15,7 +15,9 @@ The format (``docs/missions.md`` and the shipped ``offboard/mission/shipped``)::
     [[obstacles]]  kind = "box", lo, hi  |  kind = "cylinder", center, radius, z
 
 Every error names the file, the key, the value and what was expected
-(`protocol.config_file.TableReader` reads the tables).
+(`protocol.config_file.TableReader` reads the tables). The file is read
+within the size and nesting limits of `offboard.mission.limits`, and each
+array's length is checked before any of its tables is read.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from offboard.mission import limits
 from offboard.mission.model import (
     Corridor,
     Mission,
@@ -74,10 +77,25 @@ def resolve_mission(name_or_path: str | Path) -> Path:
     )
 
 
+def read_mission_toml(path: Path) -> dict[str, Any]:
+    """The parsed mission or swarm file at ``path``, within the file limits.
+
+    Raises:
+        MissionError: unreadable, over `limits.MAX_FILE_BYTES`, nested deeper
+            than `limits.MAX_NESTING`, or not TOML.
+    """
+    return read_toml(
+        path,
+        MissionError,
+        max_bytes=limits.MAX_FILE_BYTES,
+        max_depth=limits.MAX_NESTING,
+    )
+
+
 def load_mission(path: str | Path) -> Mission:
     """Read and validate a mission file (or a shipped mission by name)."""
     path = resolve_mission(path)
-    doc = read_toml(path, MissionError)
+    doc = read_mission_toml(path)
     try:
         return mission_from_dict(doc, default_name=path.stem)
     except MissionError as exc:
@@ -99,7 +117,7 @@ def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mis
         vehicle=_vehicle(sections["vehicle"]),
         tf=tf,
         time_mode=mode,
-        steps=sections["time"].integer("steps"),
+        steps=sections["time"].integer("steps", high=limits.MAX_STEPS),
         room_lower=_vector(room, "lower", free=-math.inf),
         room_upper=_vector(room, "upper", free=math.inf),
         start_position=_vector(start, "position"),
@@ -107,12 +125,16 @@ def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mis
         final_position=_vector(final, "position"),
         final_velocity=_vector(final, "velocity"),
         waypoints=tuple(
-            _waypoint(i, w) for i, w in enumerate(root.tables("waypoints"))
+            _waypoint(i, w)
+            for i, w in enumerate(root.tables("waypoints", max_count=limits.MAX_TABLES))
         ),
         corridors=tuple(
-            _corridor(i, c) for i, c in enumerate(root.tables("corridors"))
+            _corridor(i, c)
+            for i, c in enumerate(root.tables("corridors", max_count=limits.MAX_TABLES))
         ),
-        obstacles=obstacles_from_tables(root.tables("obstacles")),
+        obstacles=obstacles_from_tables(
+            root.tables("obstacles", max_count=limits.MAX_OBSTACLES)
+        ),
     )
 
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from offboard.errors import InputError
+from offboard.mission import limits
 from offboard.mission.obstacles import Box, Cylinder
 from offboard.mission.obstacles import describe as describe_obstacle
 from protocol.frames import GRAVITY_WORLD
@@ -82,7 +83,13 @@ class VehicleLimits:
             round(math.degrees(self.tilt_max), 9),
             "0 < tilt < 90 deg",
         )
-        _check(self.jerk_max > 0, "[vehicle].jerk_max", self.jerk_max, "> 0 m/s^3")
+        _check(
+            self.jerk_max > 0
+            and (self.jerk_max <= limits.MAX_JERK_M_S3 or self.jerk_max == math.inf),
+            "[vehicle].jerk_max",
+            self.jerk_max,
+            f"a rate in (0, {limits.MAX_JERK_M_S3:g}] m/s^3 (docs/missions.md, Limits)",
+        )
 
     @property
     def rho1(self) -> float:
@@ -241,6 +248,7 @@ def validate(m: Mission) -> None:
     for name in _VECTOR_FIELDS:
         value = getattr(m, name)
         _check(value.shape == (3,), name, value.tolist(), "3 components")
+    check_limits(m)
     _check_bounds("[room]", m.room_lower, m.room_upper)
     for key in ("start", "final"):
         pos, vel = getattr(m, f"{key}_position"), getattr(m, f"{key}_velocity")
@@ -263,6 +271,119 @@ def validate(m: Mission) -> None:
         _check_corridor(m, i, c)
     for i, o in enumerate(m.obstacles):
         _check_obstacle(m, i, o)
+
+
+_LIMITS = "(docs/missions.md, Limits)"
+
+
+def check_limits(m: Mission) -> None:
+    """Raise `MissionError` on the first value of ``m`` beyond `limits`.
+
+    O(N + waypoints + corridors); runs before anything else is checked or
+    built, so no later check works on an oversize or extreme mission.
+    """
+    _check(
+        m.steps <= limits.MAX_STEPS,
+        "[time].steps",
+        m.steps,
+        f"an int in [2, {limits.MAX_STEPS}] {_LIMITS}",
+    )
+    _check(
+        m.tf <= limits.MAX_TF_S,
+        "[time].tf",
+        m.tf,
+        f"a time <= {limits.MAX_TF_S:g} s {_LIMITS}",
+    )
+    counts = (
+        ("[[waypoints]]", len(m.waypoints), _distinct_waypoints(m)),
+        ("[[corridors]]", len(m.corridors), _distinct_corridors(m)),
+        ("[[obstacles]]", len(m.obstacles), 0),
+    )
+    for key, count, distinct in counts:
+        most = limits.MAX_OBSTACLES if key == "[[obstacles]]" else limits.MAX_TABLES
+        _check(count <= most, key, count, f"at most {most} tables {_LIMITS}")
+        _check(
+            distinct <= limits.MAX_DISTINCT,
+            key,
+            count,
+            f"at most {limits.MAX_DISTINCT} different tables (it has {distinct}; "
+            f"identical ones count once) {_LIMITS}",
+        )
+    coordinates = _coordinates(m)
+    every = np.concatenate([x.ravel() for _, x in coordinates])
+    if np.any(np.abs(every[np.isfinite(every)]) > limits.MAX_COORDINATE_M):
+        for key, x in coordinates:  # the first one out, for the message
+            _check(
+                not np.any(np.abs(x[np.isfinite(x)]) > limits.MAX_COORDINATE_M),
+                key,
+                _listed(x),
+                f"coordinates within +-{limits.MAX_COORDINATE_M:g} m {_LIMITS}",
+            )
+    for key, v in (("[start].velocity", m.start_velocity),
+                   ("[final].velocity", m.final_velocity)):  # fmt: skip
+        _check(
+            not np.any(np.abs(v) > limits.MAX_SPEED_M_S),
+            key,
+            v.tolist(),
+            f"components within +-{limits.MAX_SPEED_M_S:g} m/s {_LIMITS}",
+        )
+    _check_thrust_to_weight(m.vehicle, float(np.linalg.norm(m.gravity)))
+
+
+def _distinct_waypoints(m: Mission) -> int:
+    """Waypoints that differ in time or position (NaN components included)."""
+    return len({(w.time, w.position.tobytes()) for w in m.waypoints})
+
+
+def _distinct_corridors(m: Mission) -> int:
+    """Corridors that differ in window or bounds."""
+    return len(
+        {(c.start, c.end, c.lower.tobytes(), c.upper.tobytes()) for c in m.corridors}
+    )
+
+
+def _coordinates(m: Mission) -> list[tuple[str, np.ndarray]]:
+    """Every position-like vector of ``m`` with its key, m (free: infinite/NaN)."""
+    out = [
+        ("[room].lower", m.room_lower),
+        ("[room].upper", m.room_upper),
+        ("[start].position", m.start_position),
+        ("[final].position", m.final_position),
+    ]
+    out += [
+        (f"[[waypoints]][{i}].position", w.position) for i, w in enumerate(m.waypoints)
+    ]
+    for i, c in enumerate(m.corridors):
+        out += [
+            (f"[[corridors]][{i}].lower", c.lower),
+            (f"[[corridors]][{i}].upper", c.upper),
+        ]
+    out += [
+        (f"[[obstacles]][{i}]", _obstacle_extent(o)) for i, o in enumerate(m.obstacles)
+    ]
+    return out
+
+
+def _check_thrust_to_weight(v: VehicleLimits, g: float) -> None:
+    """``thrust_max`` within `limits.MAX_THRUST_TO_WEIGHT` weights (``g``: m/s^2)."""
+    weight = v.mass * g
+    ratio = v.thrust_max / weight if weight > 0 else math.inf
+    _check(
+        g == 0 or ratio <= limits.MAX_THRUST_TO_WEIGHT,
+        "[vehicle].thrust_max",
+        v.thrust_max,
+        f"at most {limits.MAX_THRUST_TO_WEIGHT:g} times the weight, mass x |g| = "
+        f"{v.mass:g} kg x {g:g} m/s^2 = {weight:.3g} N (it is {ratio:.3g} times "
+        f"it; check mass and thrust_max) {_LIMITS}",
+    )
+
+
+def _obstacle_extent(o: Box | Cylinder) -> np.ndarray:
+    """The coordinates that place a keep-out shape, m."""
+    if isinstance(o, Box):
+        return np.concatenate([o.lo_world, o.hi_world])
+    c, r = o.center_xy_world, o.radius_m
+    return np.array([c[0] - r, c[0] + r, c[1] - r, c[1] + r, o.z_lo_m, o.z_hi_m])
 
 
 def _check_obstacle(m: Mission, i: int, o: Box | Cylinder) -> None:

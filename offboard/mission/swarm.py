@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from offboard.mission import limits
 from offboard.mission.model import Mission, MissionError
 
 
@@ -69,6 +70,12 @@ def validate_swarm(s: Swarm) -> None:
     """Raise `MissionError` on the first inconsistency of ``s``."""
     if not s.missions:
         raise MissionError("[[vehicles]]", [], "at least one vehicle")
+    if s.size > limits.MAX_VEHICLES:
+        raise MissionError(
+            "[[vehicles]]",
+            s.size,
+            f"at most {limits.MAX_VEHICLES} vehicles (docs/missions.md, Limits)",
+        )
     if len(s.vehicle_names) != len(s.missions):
         raise MissionError(
             "vehicle_names", list(s.vehicle_names), f"{len(s.missions)} names"

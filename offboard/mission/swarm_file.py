@@ -23,14 +23,16 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from offboard.mission import limits
 from offboard.mission.file import (
     mission_from_dict,
     obstacles_from_tables,
+    read_mission_toml,
     resolve_mission,
 )
 from offboard.mission.model import Mission, MissionError
 from offboard.mission.swarm import Swarm
-from protocol.config_file import TableReader, is_finite_number, read_toml
+from protocol.config_file import TableReader, is_finite_number
 
 _TOP_KEYS = ("name", "description", "min_separation", "vehicle", "time", "room")
 _TOP_KEYS += ("obstacles", "vehicles")
@@ -42,7 +44,7 @@ _OWN_KEYS = {"[start]": "start", "[final]": "final", "[[waypoints]]": "waypoints
 def is_swarm_file(path_or_name: str | Path) -> bool:
     """True when the file (or shipped mission) has a ``[[vehicles]]`` table."""
     try:
-        return "vehicles" in read_toml(resolve_mission(path_or_name), MissionError)
+        return "vehicles" in read_mission_toml(resolve_mission(path_or_name))
     except MissionError:
         return False
 
@@ -50,7 +52,7 @@ def is_swarm_file(path_or_name: str | Path) -> bool:
 def load_swarm(path_or_name: str | Path) -> Swarm:
     """Read and validate a swarm file (or a shipped one by name)."""
     path = resolve_mission(path_or_name)
-    doc = read_toml(path, MissionError)
+    doc = read_mission_toml(path)
     try:
         return swarm_from_dict(doc, default_name=path.stem)
     except MissionError as exc:
@@ -68,8 +70,10 @@ def swarm_from_dict(doc: dict[str, Any], default_name: str = "swarm") -> Swarm:
     separation = root.get("min_separation")
     if not is_finite_number(separation) or separation <= 0:
         root.fail("min_separation", separation, "a distance > 0 m")
-    vehicles = root.tables("vehicles", non_empty=True)
-    shared = obstacles_from_tables(root.tables("obstacles"))
+    vehicles = root.tables("vehicles", non_empty=True, max_count=limits.MAX_VEHICLES)
+    shared = obstacles_from_tables(
+        root.tables("obstacles", max_count=limits.MAX_OBSTACLES)
+    )
     missions, names = [], []
     for i, v in enumerate(vehicles):
         vname = str(v.get("name", f"vehicle{i + 1}"))

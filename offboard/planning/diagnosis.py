@@ -3,13 +3,18 @@
 Two stages. First, exact checks that need no solver: a corridor that
 excludes the start or final position at t = 0 or tf, a waypoint outside a
 corridor active at its node, two waypoints on one node, boxes with an empty
-intersection. Then a deletion filter over the constraint groups (thrust
-limits, pointing, room, final state, each corridor and waypoint): drop a
-group; if the rest is still infeasible it stays dropped, otherwise it is
-part of the conflict. What remains is a minimal conflicting set. The
-physical groups are tried first, so the blame lands on the mission's own
-waypoints and corridors when they suffice. When the thrust limits are in
-the conflict, the minimum feasible tf of the mission is reported too.
+intersection, and what the thrust and tilt limits forbid
+(`offboard.planning.physical`: a vehicle that cannot hover or descend, a
+motion too long for its time), each explained in physical terms. Copies
+of a waypoint or corridor are checked and dropped once
+(`offboard.planning.duplicates`). Then a deletion filter over the
+constraint groups (thrust limits, pointing, room, final state, each
+corridor and waypoint): drop a group; if the rest is still infeasible it
+stays dropped, otherwise it is part of the conflict. What remains is a
+minimal conflicting set. The physical groups are tried first, so the blame
+lands on the mission's own waypoints and corridors when they suffice. When
+the thrust limits are in the conflict, the minimum feasible tf of the
+mission is reported too.
 """
 
 from __future__ import annotations
@@ -20,8 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from offboard.mission.model import Mission
-from offboard.planning.formulation import waypoint_node, window_nodes
+from offboard.mission.model import Mission, TimeMode
+from offboard.planning.conflict import Conflict
+from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
+from offboard.planning.grid import waypoint_node, window_nodes
+from offboard.planning.physical import physical_conflicts
 
 Feasible = Callable[[Mission, frozenset[str]], bool]
 """True when ``m`` without the groups given is feasible."""
@@ -91,12 +99,21 @@ def _outside(p: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
     return bool(np.any((p[fixed] < lower[fixed]) | (p[fixed] > upper[fixed])))
 
 
-def static_conflicts(m: Mission) -> list[tuple[str, ...]]:
-    """Conflicts provable without a solver, as tuples of group names."""
+def static_conflicts(m: Mission) -> list[Conflict]:
+    """Conflicts provable without a solver: the geometric, then the physical ones."""
+    found = [Conflict(groups) for groups in _geometric_conflicts(m)]
+    return found + physical_conflicts(m)
+
+
+def _geometric_conflicts(m: Mission) -> list[tuple[str, ...]]:
+    """Boxes and points that do not meet, as tuples of group names."""
     n = m.steps
     found: list[tuple[str, ...]] = []
-    nodes = [window_nodes(c.start, c.end, m.dt, n) for c in m.corridors]
-    for j, c in enumerate(m.corridors):
+    corridors = distinct_corridors(m)
+    nodes = {j: window_nodes(c.start, c.end, m.dt, n)
+             for j in corridors for c in (m.corridors[j],)}  # fmt: skip
+    for jj, j in enumerate(corridors):
+        c = m.corridors[j]
         if 0 in nodes[j] and _outside(m.start_position, c.lower, c.upper):
             found.append((f"corridor[{j}]", "start"))
         if n in nodes[j] and _outside(m.final_position, c.lower, c.upper):
@@ -106,21 +123,24 @@ def static_conflicts(m: Mission) -> list[tuple[str, ...]]:
             np.maximum(c.lower, m.room_lower) > np.minimum(c.upper, m.room_upper)
         ):
             found.append((f"corridor[{j}]", "room"))
-        for i in range(j):
+        for i in corridors[:jj]:
             if np.intersect1d(nodes[i], nodes[j]).size and np.any(
                 np.maximum(c.lower, m.corridors[i].lower)
                 > np.minimum(c.upper, m.corridors[i].upper)
             ):
                 found.append((f"corridor[{i}]", f"corridor[{j}]"))
-    for j, w in enumerate(m.waypoints):
+    waypoints = distinct_waypoints(m)
+    for jj, j in enumerate(waypoints):
+        w = m.waypoints[j]
         k = waypoint_node(w.time, m.dt)
         ends = {0: ("start", m.start_position), n: ("final", m.final_position)}
         if k in ends and _outside(w.position, ends[k][1], ends[k][1]):
             found.append((f"waypoint[{j}]", ends[k][0]))
-        for i, c in enumerate(m.corridors):
+        for i in corridors:
+            c = m.corridors[i]
             if k in nodes[i] and _outside(w.position, c.lower, c.upper):
                 found.append((f"waypoint[{j}]", f"corridor[{i}]"))
-        for i in range(j):
+        for i in waypoints[:jj]:
             other = m.waypoints[i]
             both = ~np.isnan(w.position) & ~np.isnan(other.position)
             if waypoint_node(other.time, m.dt) == k and np.any(
@@ -131,11 +151,15 @@ def static_conflicts(m: Mission) -> list[tuple[str, ...]]:
 
 
 def candidate_groups(m: Mission) -> list[str]:
-    """The groups a deletion filter may drop, physical ones first."""
+    """The groups a deletion filter may drop, physical ones first.
+
+    Only the first of identical corridors or waypoints: the program has
+    no block for the others (`offboard.planning.duplicates`).
+    """
     return (
         list(PHYSICAL_GROUPS)
-        + [f"corridor[{j}]" for j in range(len(m.corridors))]
-        + [f"waypoint[{j}]" for j in range(len(m.waypoints))]
+        + [f"corridor[{j}]" for j in distinct_corridors(m)]
+        + [f"waypoint[{j}]" for j in distinct_waypoints(m)]
     )
 
 
@@ -166,10 +190,7 @@ def diagnose(
     """Explain why ``m`` (infeasible as given) is infeasible."""
     conflicts = static_conflicts(m)
     if conflicts:
-        blocks = tuple(dict.fromkeys(g for c in conflicts for g in c))
-        parts = "; ".join(" conflicts with ".join(describe(m, g) for g in c)
-                          for c in conflicts)  # fmt: skip
-        return Diagnosis(blocks, f"mission '{m.name}' is infeasible: {parts}.")
+        return _explain(m, conflicts, tf_min)
     keep, solves = deletion_filter(m, feasible, candidate_groups(m))
     if not keep:
         keep = ["start"]  # dynamics and start alone cannot be infeasible; be safe
@@ -183,3 +204,35 @@ def diagnose(
         else:
             message += f"; the minimum feasible tf for this mission is {best:.4g} s"
     return Diagnosis(tuple(keep), message + ".", best, solves)
+
+
+def _explain(
+    m: Mission,
+    conflicts: list[Conflict],
+    tf_min: Callable[[Mission], float | None],
+) -> Diagnosis:
+    """The diagnosis of conflicts proven without a solver.
+
+    A geometric conflict reads "A conflicts with B"; a physical one names
+    its groups and says why. When one depends on the final time (and the
+    mission's tf is fixed), the minimum feasible tf is reported as the
+    deletion filter's diagnoses do.
+    """
+    blocks = tuple(dict.fromkeys(g for c in conflicts for g in c.blocks))
+    parts = "; ".join(
+        f"{' together with '.join(describe(m, g) for g in c.blocks)}: {c.reason}"
+        if c.reason
+        else " conflicts with ".join(describe(m, g) for g in c.blocks)
+        for c in conflicts
+    )
+    timed = any(c.timed for c in conflicts)
+    at = f" at tf = {m.tf:g} s" if timed else ""
+    message = f"mission '{m.name}' is infeasible{at}: {parts}"
+    best = None
+    if timed and m.time_mode is TimeMode.FIXED:
+        best = tf_min(m)
+        if best is None:
+            message += "; no final time makes it feasible"
+        else:
+            message += f"; the minimum feasible tf for this mission is {best:.4g} s"
+    return Diagnosis(blocks, message + ".", best)

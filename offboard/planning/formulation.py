@@ -33,10 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.mission.model import Mission
+from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
+from offboard.planning.grid import waypoint_node, window_nodes
 from offboard.planning.program import Block, Cone, ConeProgram, assemble, block, term
-
-_EPS_T = 1e-9
-"""Relative tolerance when deciding whether a node lies in a time window."""
 
 
 @dataclass(frozen=True)
@@ -70,18 +69,6 @@ class Layout:
         r = z[: self.u0].reshape(-1, 3)
         u = z[self.u0 : self.sigma0].reshape(-1, 3)
         return r, u, z[self.sigma0 : self.n]
-
-
-def waypoint_node(time: float, dt: float) -> int:
-    """The node of a waypoint: ``round(time / dt)``, halves rounded up."""
-    return int(math.floor(time / dt + 0.5))
-
-
-def window_nodes(start: float, end: float, dt: float, steps: int) -> np.ndarray:
-    """Nodes k with ``start <= k dt <= end`` (to rounding)."""
-    lo = max(0, math.ceil(start / dt - _EPS_T))
-    hi = min(steps, math.floor(end / dt + _EPS_T))
-    return np.arange(lo, hi + 1)
 
 
 def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
@@ -119,9 +106,14 @@ def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
 
 
 def waypoint_blocks(m: Mission) -> list[Block]:
-    """One equality block per waypoint on its fixed components."""
+    """One equality block per distinct waypoint on its fixed components.
+
+    A copy of an earlier waypoint (same node and position) adds no block
+    (`distinct_waypoints`).
+    """
     blocks = []
-    for j, w in enumerate(m.waypoints):
+    for j in distinct_waypoints(m):
+        w = m.waypoints[j]
         k = waypoint_node(w.time, m.dt)
         comps = np.flatnonzero(~np.isnan(w.position))
         rows = np.arange(len(comps))
@@ -152,12 +144,14 @@ def box_block(
 
 
 def region_blocks(m: Mission) -> list[Block]:
-    """Room bounds at the interior nodes and corridors in their windows.
+    """Room bounds at the interior nodes and distinct corridors in their windows.
 
-    The end nodes are fixed, and the mission checks they are in the room.
+    The end nodes are fixed, and the mission checks they are in the room. A
+    copy of an earlier corridor adds no block (`distinct_corridors`).
     """
     blocks = [box_block("room", np.arange(1, m.steps), m.room_lower, m.room_upper)]
-    for j, c in enumerate(m.corridors):
+    for j in distinct_corridors(m):
+        c = m.corridors[j]
         nodes = window_nodes(c.start, c.end, m.dt, m.steps)
         blocks.append(box_block(f"corridor[{j}]", nodes, c.lower, c.upper))
     return blocks

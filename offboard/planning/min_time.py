@@ -30,7 +30,7 @@ from offboard.mission.model import Mission
 _GOLDEN = (math.sqrt(5) - 1) / 2
 
 
-def _axis_bounds(m: Mission) -> tuple[np.ndarray, np.ndarray]:
+def axis_bounds(m: Mission) -> tuple[np.ndarray, np.ndarray]:
     """Per-axis bounds on the vehicle's acceleration u + g, m/s^2."""
     v = m.vehicle
     lateral = v.rho2 * math.sin(v.tilt_max)
@@ -92,7 +92,7 @@ def tf_lower_bound(m: Mission) -> float:
     waypoint (its speed free) over that waypoint's share of tf; the last
     waypoint to the final state (run backwards) over its share.
     """
-    lo, hi = _axis_bounds(m)
+    lo, hi = axis_bounds(m)
     p0, v0, pf, vf = (
         m.start_position,
         m.start_velocity,
