@@ -9,14 +9,17 @@ import time
 
 import numpy as np
 import pytest
+from crtp_harness import setpoint_rate_hz
 from ports import free_udp_port
 
 import offboard
 from offboard.demo import run_demo
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.config import FlyConfig
+from offboard.flight.link import LinkKind
 from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
+from protocol.crtp.packet_log import read_packet_log
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(180)]
 
@@ -48,6 +51,27 @@ def test_demo_end_to_end(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "completed"
     assert rec.outcome is not None and rec.outcome["outcome"] == "completed"
+
+
+def test_demo_over_crtp(tmp_path):
+    """``offboard demo --link crtp``: Table 4.2 through cflib, the MAVLink bounds.
+
+    The emulator speaks CRTP only; the demo writes a CRTP packet log in
+    place of the tlog, every other file as over MAVLink.
+    """
+    outcome, files = run_demo(tmp_path, "table_4_2", speed=2.0,
+                              progress=lambda _: None, link=LinkKind.CRTP)  # fmt: skip
+    assert outcome.value == "completed"
+    assert not (tmp_path / "flight.tlog").exists()
+    assert tmp_path / "flight.crtplog" in files
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["link"] == "crtp" and summary["position_source"] == "vehicle"
+    assert summary["tracking_rms_m"] < 0.03 and summary["tracking_max_m"] < 0.06
+    assert summary["final_error_m"] < 0.05
+    sent, rate, _ = setpoint_rate_hz(read_packet_log(tmp_path / "flight.crtplog"))
+    assert rate == pytest.approx(100, rel=0.05) and sent > 1000
+    assert verify_recording(tmp_path / "flight.rrd")[0]
+    assert len(list((tmp_path / "figures").glob("*.png"))) >= 4
 
 
 def _fly_process(tmp_path, port: int) -> subprocess.Popen:
