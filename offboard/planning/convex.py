@@ -1,11 +1,18 @@
 """Plan a convex mission (no keep-outs): formulate, solve, check, search tf.
 
 The backend (`BACKENDS`) is looked up once per call. "clarabel" solves the
-lossless-convex SOCP (the reference); "qpsolvers" solves the minimum-energy
-QP with a polyhedral inner thrust set (`polyhedral.py`) through any QP
-solver qpsolvers has. Feasibility is always proven with the SOCP: an
-infeasible mission raises `InfeasibleMission` with a `Diagnosis`, never a
-garbage plan.
+lossless-convex SOCP (the reference); "qoco" the same SOCP with QOCO;
+"qpsolvers" solves the minimum-energy QP with a polyhedral inner thrust set
+(`polyhedral.py`) through any QP solver qpsolvers has. Feasibility is
+always proven with the SOCP: an infeasible mission raises
+`InfeasibleMission` with a `Diagnosis`, never a garbage plan.
+
+The SOCP backends take their programs from the cache of structures
+(`parametric.PROGRAMS`): the first solve of a mission shape builds it, every
+later one (the next tf of a search, a replan from a new state, a diagnosis
+probe) only writes new data into it and into the solver kept with it. A
+solver that stops without an answer is retried once on rescaled data, then
+raises `trouble.NumericalTrouble` naming the mission's conditioning.
 """
 
 from __future__ import annotations
@@ -22,9 +29,12 @@ from offboard.planning.backends import BACKENDS, REFERENCE, Backend
 from offboard.planning.diagnosis import Diagnosis, Feasible, diagnose, static_conflicts
 from offboard.planning.errors import InfeasibleMission, PlanningError
 from offboard.planning.formulation import Layout, velocities_from_positions
+from offboard.planning.parametric import PROGRAMS
 from offboard.planning.plan import Plan, SolveStats
+from offboard.planning.program import ConeProgram
 from offboard.planning.settings import DEFAULT_SETTINGS, PlannerSettings
 from offboard.planning.solution import ConeSolution
+from offboard.planning.trouble import solve_or_rescale
 
 
 @dataclass(frozen=True)
@@ -46,12 +56,26 @@ def _solve(
     """Formulate and solve ``m`` once with ``backend``; None when infeasible.
 
     ``warm_start`` (a z of the QP's layout) is passed to the QP solver as
-    its initial guess; Clarabel (interior point) takes none.
+    its initial guess; Clarabel and QOCO (interior point) take none.
+
+    Raises:
+        NumericalTrouble: an SOCP backend failed, also on rescaled data.
+        SolverFailed: the QP backend failed.
     """
+    if not backend.reuses:
+        t0 = time.perf_counter()
+        program = backend.build(m, s, exclude)
+        build_s = time.perf_counter() - t0
+        solution = backend.solve(program, s, warm_start)
+        return _Solved(m, solution, build_s) if solution.status.feasible else None
     t0 = time.perf_counter()
-    program = backend.build(m, s, exclude)
-    build_s = time.perf_counter() - t0
-    solution = backend.solve(program, s, warm_start)
+    with PROGRAMS.checkout(m, exclude) as (ws, program):
+        build_s = time.perf_counter() - t0
+
+        def solve(p: ConeProgram, reuse: bool) -> ConeSolution:
+            return backend.solve(p, s, warm_start, ws.solvers if reuse else None)
+
+        solution = solve_or_rescale(m, program, solve, backend.name)
     return _Solved(m, solution, build_s) if solution.status.feasible else None
 
 
@@ -162,6 +186,8 @@ def plan(
     if static_conflicts(mission):  # provable without a solver, at any tf
         raise InfeasibleMission(_diagnosis(mission, settings, diagnose))
     backend = BACKENDS[settings.backend]
+    if mission.time_mode is not TimeMode.FIXED and not backend.certifies:
+        backend = BACKENDS[REFERENCE]  # the searches need infeasibility proofs
     probe = lambda m: _solve(m, settings, backend)  # noqa: E731
     if mission.time_mode is TimeMode.FIXED:
         found = _solve(mission, settings, backend, warm_start=warm_start)

@@ -35,7 +35,15 @@ import numpy as np
 from offboard.mission.model import Mission
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
 from offboard.planning.grid import waypoint_node, window_nodes
-from offboard.planning.program import Block, Cone, ConeProgram, assemble, block, term
+from offboard.planning.program import (
+    Block,
+    Cone,
+    ConeProgram,
+    assemble,
+    block,
+    scaled_term,
+    term,
+)
 
 
 @dataclass(frozen=True)
@@ -71,37 +79,48 @@ class Layout:
         return r, u, z[self.sigma0 : self.n]
 
 
+H, COS_TILT = 1, 2
+"""Codes of the program's data coefficients (`scaled_term`): ``dt^2/2`` and
+``cos(tilt_max)``; every other entry of ``A`` is a constant."""
+
+
+def coefficients(m: Mission) -> np.ndarray:
+    """The coefficient values by code: ``[1, dt^2/2, cos(tilt_max)]``."""
+    return np.array([1.0, 0.5 * m.dt * m.dt, math.cos(m.vehicle.tilt_max)])
+
+
 def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
     """Start, final and second-difference rows: the exact ZOH, v eliminated."""
-    n, dt = m.steps, m.dt
-    h = dt * dt / 2
-    g = m.gravity
+    n = m.steps
+    h = 0.5 * m.dt * m.dt
     i3 = np.arange(3)
     last_r, last_u = 3 * n, lay.u0 + 3 * (n - 1)
     k = np.arange(3 * (n - 1))  # rows of the second differences, k-major
     node3 = np.repeat(np.arange(1, n), 3)
     return [
-        block("start", Cone.ZERO, [term(i3, i3, 1.0)], m.start_position,
+        block("start", Cone.ZERO, [term(i3, i3, 1.0)], block_rhs(m, "start"),
               np.zeros(3, int), "start"),
         block(
             "start_velocity", Cone.ZERO,
-            [term(i3, i3 + 3, 1.0), term(i3, i3, -1.0), term(i3, lay.u0 + i3, -h)],
-            dt * m.start_velocity + h * g, np.zeros(3, int), "start",
+            [term(i3, i3 + 3, 1.0), term(i3, i3, -1.0),
+             scaled_term(i3, lay.u0 + i3, -1.0, H, h)],
+            block_rhs(m, "start_velocity"), np.zeros(3, int), "start",
         ),
         block(
             "dynamics", Cone.ZERO,
             [term(k, k + 6, 1.0), term(k, k + 3, -2.0), term(k, k, 1.0),
-             term(k, lay.u0 + k, -h), term(k, lay.u0 + k + 3, -h)],
-            np.tile(2 * h * g, n - 1), node3, "dynamics",
+             scaled_term(k, lay.u0 + k, -1.0, H, h),
+             scaled_term(k, lay.u0 + k + 3, -1.0, H, h)],
+            block_rhs(m, "dynamics"), node3, "dynamics",
         ),
         block(
             "final_velocity", Cone.ZERO,
             [term(i3, last_r + i3, 1.0), term(i3, last_r - 3 + i3, -1.0),
-             term(i3, last_u + i3, h)],
-            dt * m.final_velocity - h * g, np.full(3, n), "final",
+             scaled_term(i3, last_u + i3, 1.0, H, h)],
+            block_rhs(m, "final_velocity"), np.full(3, n), "final",
         ),
-        block("final", Cone.ZERO, [term(i3, last_r + i3, 1.0)], m.final_position,
-              np.full(3, n), "final"),
+        block("final", Cone.ZERO, [term(i3, last_r + i3, 1.0)],
+              block_rhs(m, "final"), np.full(3, n), "final"),
     ]  # fmt: skip
 
 
@@ -120,7 +139,7 @@ def waypoint_blocks(m: Mission) -> list[Block]:
         blocks.append(
             block(
                 f"waypoint[{j}]", Cone.ZERO, [term(rows, 3 * k + comps, 1.0)],
-                w.position[comps], np.full(len(comps), k), f"waypoint[{j}]",
+                _waypoint_rhs(m, j), np.full(len(comps), k), f"waypoint[{j}]",
             )
         )  # fmt: skip
     return blocks
@@ -135,9 +154,7 @@ def box_block(
     cols_lo = (3 * nodes[:, None] + lo[None, :]).ravel()
     n_up = len(cols_up)
     rows = np.arange(n_up + len(cols_lo))
-    b = np.concatenate(
-        [np.tile(upper[up], len(nodes)), np.tile(-lower[lo], len(nodes))]
-    )
+    b = _box_rhs(len(nodes), lower, upper)
     node = np.concatenate([np.repeat(nodes, len(up)), np.repeat(nodes, len(lo))])
     terms = [term(rows[:n_up], cols_up, 1.0), term(rows[n_up:], cols_lo, -1.0)]
     return block(name, Cone.NONNEG, terms, b, node, name)
@@ -170,14 +187,14 @@ def thrust_blocks(m: Mission, lay: Layout) -> list[Block]:
     uz = lay.u0 + 3 * k + 2
     soc_rows = np.arange(4 * n)
     soc_cols = np.column_stack([sig, lay.u0 + 3 * k, lay.u0 + 3 * k + 1, uz]).ravel()
-    v = m.vehicle
+    cos_tilt = math.cos(m.vehicle.tilt_max)
     return [
-        block("thrust_min", Cone.NONNEG, [term(k, sig, -1.0)], np.full(n, -v.rho1),
-              k, "thrust_min"),
-        block("thrust_max", Cone.NONNEG, [term(k, sig, 1.0)], np.full(n, v.rho2),
-              k, "thrust_max"),
+        block("thrust_min", Cone.NONNEG, [term(k, sig, -1.0)],
+              block_rhs(m, "thrust_min"), k, "thrust_min"),
+        block("thrust_max", Cone.NONNEG, [term(k, sig, 1.0)],
+              block_rhs(m, "thrust_max"), k, "thrust_max"),
         block("pointing", Cone.NONNEG,
-              [term(k, sig, math.cos(v.tilt_max)), term(k, uz, -1.0)],
+              [scaled_term(k, sig, 1.0, COS_TILT, cos_tilt), term(k, uz, -1.0)],
               np.zeros(n), k, "pointing"),
         block("lcvx_norm", Cone.SOC, [term(soc_rows, soc_cols, -1.0)],
               np.zeros(4 * n), np.repeat(k, 4), "lcvx_norm", soc_dim=4),
@@ -242,12 +259,99 @@ def thrust_rate_block(m: Mission, lay: Layout) -> Block:
     def in_cone(r: np.ndarray) -> np.ndarray:  # step row -> row of cone (c, step)
         return 4 * (r // 3) + 1 + r % 3
 
+    terms = [(in_cone(d.rows), lay.u0 + d.cols, -d.vals)]
+    return block("thrust_rate", Cone.SOC, terms, _thrust_rate_rhs(m, d),
+                 np.repeat(d.node, 4), "thrust_rate", soc_dim=4)  # fmt: skip
+
+
+def _thrust_rate_rhs(m: Mission, d: ThrustSteps | None = None) -> np.ndarray:
+    """``b`` of the thrust-rate cones: ``(jerk_max dt, offset_p)`` per step."""
+    d = thrust_rate_steps(m) if d is None else d
     b = np.zeros(4 * len(d.node))
     b[0::4] = m.vehicle.jerk_max * m.dt
-    b[in_cone(np.arange(len(d.offset)))] = d.offset
-    terms = [(in_cone(d.rows), lay.u0 + d.cols, -d.vals)]
-    return block("thrust_rate", Cone.SOC, terms, b, np.repeat(d.node, 4),
-                 "thrust_rate", soc_dim=4)  # fmt: skip
+    b.reshape(-1, 4)[:, 1:] = d.offset.reshape(-1, 3)
+    return b
+
+
+def _box_rhs(count: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``b`` of `box_block` at ``count`` nodes: the finite uppers, then -lowers."""
+    up, lo = upper[np.isfinite(upper)], lower[np.isfinite(lower)]
+    return np.concatenate([np.tile(up, count), np.tile(-lo, count)])
+
+
+def _waypoint_rhs(m: Mission, j: int) -> np.ndarray:
+    """``b`` of waypoint ``j``: its fixed components, m."""
+    w = m.waypoints[j].position
+    return w[~np.isnan(w)]
+
+
+def _corridor_rhs(m: Mission, j: int) -> np.ndarray:
+    """``b`` of corridor ``j`` over the nodes of its window, m."""
+    c = m.corridors[j]
+    count = len(window_nodes(c.start, c.end, m.dt, m.steps))
+    return _box_rhs(count, c.lower, c.upper)
+
+
+def _fixed_rhs(m: Mission, name: str) -> np.ndarray:
+    """``b`` of the block ``name`` that is neither a waypoint nor a corridor."""
+    n, dt, g = m.steps, m.dt, m.gravity
+    h = 0.5 * dt * dt
+    v = m.vehicle
+    if name == "start":
+        return m.start_position
+    if name == "start_velocity":
+        return dt * m.start_velocity + h * g
+    if name == "dynamics":
+        return np.tile(2 * h * g, n - 1)
+    if name == "final_velocity":
+        return dt * m.final_velocity - h * g
+    if name == "final":
+        return m.final_position
+    if name == "room":
+        return _box_rhs(n - 1, m.room_lower, m.room_upper)
+    if name == "thrust_min":
+        return np.full(n, -v.rho1)
+    if name == "thrust_max":
+        return np.full(n, v.rho2)
+    if name == "pointing":
+        return np.zeros(n)
+    if name == "lcvx_norm":
+        return np.zeros(4 * n)
+    if name == "thrust_rate":
+        return _thrust_rate_rhs(m)
+    raise KeyError(f"no constraint block named {name!r}")
+
+
+def block_rhs(m: Mission, name: str) -> np.ndarray:
+    """The right-hand side ``b`` of the block ``name`` of ``m``'s program.
+
+    The one place each block's ``b`` is computed: the builders call it,
+    and so does a cached program (`offboard.planning.parametric`) that
+    keeps the sparsity and takes only new data.
+    """
+    if name.startswith("waypoint["):
+        return _waypoint_rhs(m, int(name[9:-1]))
+    if name.startswith("corridor["):
+        return _corridor_rhs(m, int(name[9:-1]))
+    return _fixed_rhs(m, name)
+
+
+def socp_blocks(m: Mission, exclude: Iterable[str] = ()) -> list[Block]:
+    """The blocks of the minimum-fuel SOCP of ``m``, the groups in ``exclude`` out."""
+    lay = Layout(m.steps)
+    dropped = set(exclude)
+    blocks = path_blocks(m, lay) + thrust_blocks(m, lay)
+    if math.isfinite(m.vehicle.jerk_max):
+        blocks.append(thrust_rate_block(m, lay))
+    return [b for b in blocks if b.group not in dropped]
+
+
+def socp_cost(m: Mission) -> np.ndarray:
+    """The SOCP's linear cost ``q``: ``dt`` on every sigma (fuel ``dt sum sigma``)."""
+    lay = Layout(m.steps)
+    q = np.zeros(lay.n)
+    q[lay.sigma0 :] = m.dt
+    return q
 
 
 def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
@@ -255,15 +359,37 @@ def build_program(m: Mission, exclude: Iterable[str] = ()) -> ConeProgram:
 
     ``exclude`` lets a diagnosis ask "is it feasible without this waypoint?".
     """
-    lay = Layout(m.steps)
-    dropped = set(exclude)
-    blocks = path_blocks(m, lay) + thrust_blocks(m, lay)
+    return assemble(socp_blocks(m, exclude), socp_cost(m))
+
+
+def socp_shape(m: Mission, exclude: Iterable[str] = ()) -> tuple:
+    """What fixes the sparsity of ``build_program(m, exclude)``, hashable.
+
+    Two missions with equal shapes have programs that differ only in data
+    (``b``, ``q`` and the coefficient entries of ``A``): the same steps, the
+    same distinct waypoints on the same nodes with the same free components,
+    the same distinct corridors on the same nodes with the same finite
+    bounds, the same finite room bounds, the same thrust-rate steps.
+    """
+    n, dt = m.steps, m.dt
+    waypoints = tuple(
+        (j, waypoint_node(m.waypoints[j].time, dt),
+         np.isnan(m.waypoints[j].position).tobytes())
+        for j in distinct_waypoints(m)
+    )  # fmt: skip
+    corridors = []
+    for j in distinct_corridors(m):
+        c = m.corridors[j]
+        nodes = window_nodes(c.start, c.end, dt, n)
+        first, last = (int(nodes[0]), len(nodes)) if nodes.size else (0, 0)
+        finite = np.isfinite(np.concatenate([c.lower, c.upper])).tobytes()
+        corridors.append((j, first, last, finite))
+    room = np.isfinite(np.concatenate([m.room_lower, m.room_upper])).tobytes()
+    rate = None
     if math.isfinite(m.vehicle.jerk_max):
-        blocks.append(thrust_rate_block(m, lay))
-    blocks = [b for b in blocks if b.group not in dropped]
-    q = np.zeros(lay.n)
-    q[lay.sigma0 :] = m.dt
-    return assemble(blocks, q)
+        start_held = m.start_accel is not None or not np.any(m.start_velocity)
+        rate = (start_held, not np.any(m.final_velocity))
+    return (n, waypoints, tuple(corridors), room, rate, frozenset(exclude))
 
 
 def velocities_from_positions(

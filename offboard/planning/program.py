@@ -45,11 +45,23 @@ class Block:
     node: np.ndarray
     group: str
     soc_dim: int = 0
+    unit: np.ndarray | None = None
+    coef: np.ndarray | None = None
 
     @property
     def size(self) -> int:
         """Number of rows."""
         return len(self.b)
+
+    @property
+    def units(self) -> np.ndarray:
+        """Each entry's value over its coefficient (``vals`` when there is none)."""
+        return self.vals if self.unit is None else self.unit
+
+    @property
+    def coefs(self) -> np.ndarray:
+        """Each entry's coefficient code (0: a constant entry, ``vals = units``)."""
+        return np.zeros(len(self.vals), np.int64) if self.coef is None else self.coef
 
 
 @dataclass(frozen=True)
@@ -131,6 +143,11 @@ class ConeProgram:
 Triplets = tuple[np.ndarray, np.ndarray, np.ndarray]
 """COO triplets (rows, cols, vals) of part of a block, rows block-local."""
 
+ScaledTerm = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""(rows, cols, vals, units, coefficient codes): entries ``vals = units * c``
+for a data coefficient ``c`` that changes with the mission but not the
+sparsity (``dt^2/2``, ``cos(tilt)``); see `scaled_term`."""
+
 
 def term(rows: np.ndarray, cols: np.ndarray, val: float) -> Triplets:
     """Triplets with one coefficient ``val`` at every (``rows``, ``cols``) pair.
@@ -144,10 +161,24 @@ def term(rows: np.ndarray, cols: np.ndarray, val: float) -> Triplets:
     return rows, cols, np.full(len(rows), val)
 
 
+def scaled_term(
+    rows: np.ndarray, cols: np.ndarray, unit: float, coef: int, value: float
+) -> ScaledTerm:
+    """Entries ``unit * value`` whose coefficient ``value`` is data (code ``coef``).
+
+    A cached program (`offboard.planning.parametric`) keeps the sparsity and
+    recomputes these entries as ``unit * value`` for a new mission of the
+    same shape; ``coef`` (>= 1) names the coefficient to its builder.
+    """
+    k = len(rows)
+    return (rows, cols, np.full(k, unit * value), np.full(k, unit),
+            np.full(k, coef, np.int64))  # fmt: skip
+
+
 def block(
     name: str,
     cone: Cone,
-    terms: list[Triplets],
+    terms: list[Triplets | ScaledTerm],
     b: np.ndarray,
     node: np.ndarray,
     group: str,
@@ -158,47 +189,85 @@ def block(
     Args:
         name: the block's name (``dynamics``, ``waypoint[0]``, ...).
         cone: the cone of the block's slack.
-        terms: triplets with block-local rows (`term` makes the simple ones).
+        terms: triplets with block-local rows (`term` makes the simple ones,
+            `scaled_term` those with a data coefficient).
         b: right-hand side, one entry per row, in the rows' units.
         node: the time node of each row.
         group: what a diagnosis drops together with this block.
         soc_dim: size of each second-order cone (SOC blocks only).
     """
-    rows, cols, vals = (np.concatenate(x) for x in zip(*terms, strict=True))
+    rows, cols, vals = (np.concatenate([t[i] for t in terms]) for i in range(3))
+    unit = coef = None
+    if any(len(t) == 5 for t in terms):
+        unit = np.concatenate([t[3] if len(t) == 5 else t[2] for t in terms])
+        coef = np.concatenate(
+            [t[4] if len(t) == 5 else np.zeros(len(t[0]), np.int64) for t in terms]
+        )
     return Block(
-        name, cone, rows, cols, vals, np.asarray(b, float), node, group, soc_dim
-    )
+        name, cone, rows, cols, vals, np.asarray(b, float), node, group, soc_dim,
+        unit, coef,
+    )  # fmt: skip
 
 
 _CONE_ORDER = (Cone.ZERO, Cone.NONNEG, Cone.SOC)
 
 
 def _csc(
-    rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]
+    rows: np.ndarray,
+    cols: np.ndarray,
+    vals: np.ndarray,
+    shape: tuple[int, int],
+    order: np.ndarray,
 ) -> sp.csc_matrix:
     """CSC from triplets without duplicates (the blocks never repeat an entry).
 
-    Sorting by (column, row) directly is several times cheaper than scipy's
-    general COO conversion, which matters at 1-3 ms per plan.
+    ``order`` sorts the entries by (column, row): sorting directly is several
+    times cheaper than scipy's general COO conversion (1-3 ms per plan).
     """
-    order = np.lexsort((rows, cols))
     indptr = np.zeros(shape[1] + 1, dtype=np.int64)
     np.cumsum(np.bincount(cols, minlength=shape[1]), out=indptr[1:])
     return sp.csc_matrix((vals[order], rows[order], indptr), shape=shape)
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """How an assembled ``A`` is made from its blocks' entries.
+
+    ``A.data == units * c[coefs]`` for the coefficient values ``c`` (``c[0]
+    = 1``) the program was built with: a program of the same shape with new
+    coefficients needs only this product, not a new sort.
+    """
+
+    units: np.ndarray
+    coefs: np.ndarray
 
 
 def assemble(
     blocks: list[Block], q: np.ndarray, P: sp.csc_matrix | None = None
 ) -> ConeProgram:
     """Stack blocks (zero, then nonnegative, then SOC) into one program."""
-    ordered = [b for cone in _CONE_ORDER for b in blocks if b.cone is cone and b.size]
+    return assemble_with_pattern(blocks, q, P)[0]
+
+
+def ordered_blocks(blocks: list[Block]) -> list[Block]:
+    """The non-empty blocks in row order: zero, then nonnegative, then SOC."""
+    return [b for cone in _CONE_ORDER for b in blocks if b.cone is cone and b.size]
+
+
+def assemble_with_pattern(
+    blocks: list[Block], q: np.ndarray, P: sp.csc_matrix | None = None
+) -> tuple[ConeProgram, Pattern]:
+    """`assemble`, and the `Pattern` that rebuilds ``A.data`` from coefficients."""
+    ordered = ordered_blocks(blocks)
     offsets = np.cumsum([0] + [b.size for b in ordered])
     rows = np.concatenate([b.rows + o for b, o in zip(ordered, offsets, strict=False)])
-    A = _csc(
-        rows,
-        np.concatenate([b.cols for b in ordered]),
-        np.concatenate([b.vals for b in ordered]),
-        (int(offsets[-1]), len(q)),
+    cols = np.concatenate([b.cols for b in ordered])
+    shape = (int(offsets[-1]), len(q))
+    order = np.lexsort((rows, cols))
+    A = _csc(rows, cols, np.concatenate([b.vals for b in ordered]), shape, order)
+    pattern = Pattern(
+        units=np.concatenate([b.units for b in ordered])[order],
+        coefs=np.concatenate([b.coefs for b in ordered])[order],
     )
     spans = tuple(
         BlockSpan(b.name, b.cone, int(o), int(o + b.size), b.node, b.group, b.soc_dim)
@@ -208,7 +277,7 @@ def assemble(
     for b in ordered:
         if b.cone is Cone.SOC:
             soc_dims += [b.soc_dim] * (b.size // b.soc_dim)
-    return ConeProgram(
+    program = ConeProgram(
         P=P,
         q=q,
         A=A,
@@ -217,4 +286,33 @@ def assemble(
         n_nonneg=sum(b.size for b in ordered if b.cone is Cone.NONNEG),
         soc_dims=tuple(soc_dims),
         spans=spans,
+    )
+    return program, pattern
+
+
+def with_data(
+    program: ConeProgram,
+    pattern: Pattern,
+    coefficients: np.ndarray,
+    b: np.ndarray,
+    q: np.ndarray,
+) -> ConeProgram:
+    """``program``'s shape with new data: ``A`` from ``pattern``, new ``b`` and ``q``.
+
+    ``coefficients[c]`` is the value of coefficient code ``c`` (index 0 is
+    1: the constant entries). Nothing is sorted or allocated beyond the
+    three data arrays.
+    """
+    A = program.A
+    data = pattern.units * coefficients[pattern.coefs]
+    A_new = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
+    return ConeProgram(
+        P=program.P,
+        q=q,
+        A=A_new,
+        b=b,
+        n_zero=program.n_zero,
+        n_nonneg=program.n_nonneg,
+        soc_dims=program.soc_dims,
+        spans=program.spans,
     )

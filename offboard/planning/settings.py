@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from offboard.planning.backends import BACKENDS, ClarabelSettings
+from offboard.planning.backends import BACKENDS, ClarabelSettings, QocoSettings
 
 
 @dataclass(frozen=True)
@@ -12,7 +12,8 @@ class PlannerSettings:
     """How to plan; never part of the mission.
 
     Attributes:
-        backend: "clarabel" (SOCP, minimum fuel) or "qpsolvers" (QP,
+        backend: "clarabel" (SOCP, minimum fuel), "qoco" (the same SOCP
+            with QOCO, Clarabel proving infeasibility) or "qpsolvers" (QP,
             minimum energy, polyhedral thrust set); a key of `BACKENDS`.
         clarabel: Clarabel settings for the SOCP.
         qp_solver: qpsolvers' name of the QP solver.
@@ -20,6 +21,7 @@ class PlannerSettings:
         tf_tolerance: relative tolerance of the tf searches.
         qp_options: extra keyword settings for the QP solver, as (name,
             value) pairs (e.g. OSQP's ``eps_abs``, ``polish``, ``time_limit``).
+        qoco: QOCO settings for the SOCP (backend "qoco").
     """
 
     backend: str = "clarabel"
@@ -29,6 +31,7 @@ class PlannerSettings:
     elevation_facets: int = 4
     tf_tolerance: float = 0.01
     qp_options: tuple[tuple[str, float | bool], ...] = ()
+    qoco: QocoSettings = field(default_factory=QocoSettings)
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:

@@ -7,8 +7,16 @@ is read.
 
 - "clarabel": the lossless-convex minimum-fuel SOCP (`build_program`),
   solved by Clarabel's interior-point method (the reference).
+- "qoco": the same SOCP solved by QOCO (`qoco_`), Clarabel answering
+  whenever QOCO cannot (QOCO proves no infeasibility); the tf searches
+  probe with the reference instead (`Backend.certifies`).
 - "qpsolvers": the minimum-energy QP with a polyhedral inner thrust set
   (`build_qp_program`), solved by any QP solver qpsolvers has.
+
+The SOCP backends (``reuses``) solve programs from the planner's cache of
+structures (`offboard.planning.parametric`) and keep their solver objects
+in its workspaces (the ``slots`` argument of ``solve``), so a solve of an
+already seen mission shape is a data update, not a new setup.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ import numpy as np
 
 from offboard.mission.model import Mission
 from offboard.planning.backends.clarabel_ import ClarabelSettings, solve_clarabel
+from offboard.planning.backends.qoco_ import QocoSettings, solve_qoco
 from offboard.planning.backends.qpsolvers_ import available_solvers, solve_qpsolvers
 from offboard.planning.formulation import build_program
 from offboard.planning.polyhedral import build_qp_program
@@ -34,6 +43,11 @@ class BackendOptions(Protocol):
     @property
     def clarabel(self) -> ClarabelSettings:
         """Clarabel settings for the SOCP."""
+        ...
+
+    @property
+    def qoco(self) -> QocoSettings:
+        """QOCO settings for the SOCP."""
         ...
 
     @property
@@ -68,18 +82,27 @@ class Backend:
             infeasible. False for an inner approximation (the QP): ``z =
             [r, u]``, sigma is ``|u|``, and infeasibility proves nothing.
         build: ``(mission, options, excluded groups) -> program``.
-        solve: ``(program, options, warm start z or None) -> solution``;
-            infeasibility is a status, other failures raise `SolverFailed`.
+        solve: ``(program, options, warm start z or None[, slots]) ->
+            solution``; infeasibility is a status, other failures raise
+            `SolverFailed`. ``slots`` (a dict, optional) is where the
+            backend may keep its solver for the next program of the same
+            sparsity.
         label: ``options -> name`` reported in `SolveStats.backend`.
         check: raises ValueError when ``options`` cannot run on this machine.
+        reuses: its programs are `build_program`'s, so they may come from
+            the cache of structures (`parametric.PROGRAMS`) and ``slots``.
+        certifies: its infeasible status is cheap and a proof: the tf
+            searches may probe with it (else they probe with `REFERENCE`).
     """
 
     name: str
     socp: bool
     build: Callable[[Mission, BackendOptions, frozenset[str]], ConeProgram]
-    solve: Callable[[ConeProgram, BackendOptions, np.ndarray | None], ConeSolution]
+    solve: Callable[..., ConeSolution]
     label: Callable[[BackendOptions], str]
     check: Callable[[BackendOptions], None]
+    reuses: bool = False
+    certifies: bool = True
 
 
 def _build_socp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeProgram:
@@ -88,10 +111,23 @@ def _build_socp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeP
 
 
 def _solve_socp(
-    p: ConeProgram, s: BackendOptions, warm_start: np.ndarray | None
+    p: ConeProgram,
+    s: BackendOptions,
+    warm_start: np.ndarray | None,
+    slots: dict | None = None,
 ) -> ConeSolution:
     """Solve with Clarabel; an interior-point method takes no warm start."""
-    return solve_clarabel(p, s.clarabel)
+    return solve_clarabel(p, s.clarabel, slots)
+
+
+def _solve_qoco(
+    p: ConeProgram,
+    s: BackendOptions,
+    warm_start: np.ndarray | None,
+    slots: dict | None = None,
+) -> ConeSolution:
+    """Solve with QOCO (Clarabel when QOCO has no answer); no warm start."""
+    return solve_qoco(p, s.qoco, s.clarabel, slots)
 
 
 def _build_qp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeProgram:
@@ -100,7 +136,10 @@ def _build_qp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConePro
 
 
 def _solve_qp(
-    p: ConeProgram, s: BackendOptions, warm_start: np.ndarray | None
+    p: ConeProgram,
+    s: BackendOptions,
+    warm_start: np.ndarray | None,
+    slots: dict | None = None,
 ) -> ConeSolution:
     """Solve with the settings' QP solver, ``warm_start`` as its initial guess."""
     return solve_qpsolvers(p, s.qp_solver, warm_start, dict(s.qp_options))
@@ -116,7 +155,7 @@ def _check_qp(s: BackendOptions) -> None:
 
 
 def _check_nothing(s: BackendOptions) -> None:
-    """Clarabel is a dependency: always there."""
+    """Clarabel and QOCO are dependencies: always there."""
 
 
 BACKENDS: dict[str, Backend] = {
@@ -127,6 +166,17 @@ BACKENDS: dict[str, Backend] = {
         solve=_solve_socp,
         label=lambda s: "clarabel",
         check=_check_nothing,
+        reuses=True,
+    ),
+    "qoco": Backend(
+        name="qoco",
+        socp=True,
+        build=_build_socp,
+        solve=_solve_qoco,
+        label=lambda s: "qoco",
+        check=_check_nothing,
+        reuses=True,
+        certifies=False,
     ),
     "qpsolvers": Backend(
         name="qpsolvers",
@@ -142,4 +192,11 @@ BACKENDS: dict[str, Backend] = {
 REFERENCE = "clarabel"
 """The backend that proves feasibility (the SOCP): diagnoses and SCP use it."""
 
-__all__ = ["BACKENDS", "REFERENCE", "Backend", "BackendOptions", "ClarabelSettings"]
+__all__ = [
+    "BACKENDS",
+    "REFERENCE",
+    "Backend",
+    "BackendOptions",
+    "ClarabelSettings",
+    "QocoSettings",
+]

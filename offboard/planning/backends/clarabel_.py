@@ -1,4 +1,12 @@
-"""Solve a `ConeProgram` with Clarabel's interior-point method."""
+"""Solve a `ConeProgram` with Clarabel's interior-point method.
+
+`solve_clarabel` sets a solver up from scratch; given a ``slots`` dict (a
+`parametric.Workspace`'s ``solvers``) it keeps the ``DefaultSolver`` there
+and later solves of the same sparsity go through ``solver.update(q=, b=,
+A=data)``, which skips the allocation and the KKT's symbolic analysis
+(presolve is off, so updates are always allowed). A failed solve drops the
+kept solver. Clarabel takes no warm start: the iterations are unchanged.
+"""
 
 from __future__ import annotations
 
@@ -56,24 +64,46 @@ def _cones(p: ConeProgram) -> list:
     return cones + [clarabel.SecondOrderConeT(d) for d in p.soc_dims]
 
 
+def _solver(
+    p: ConeProgram, settings: ClarabelSettings, slots: dict | None
+) -> clarabel.DefaultSolver:
+    """A solver holding ``p``'s data: the kept one updated, or a new one."""
+    key = ("clarabel", settings)
+    kept = None if slots is None else slots.get(key)
+    if kept is not None:
+        kept.update(q=p.q, b=p.b, A=p.A.data)
+        return kept
+    n = p.shape[1]
+    P = p.P if p.P is not None else sp.csc_matrix((n, n))
+    solver = clarabel.DefaultSolver(P, p.q, p.A, p.b, _cones(p), _settings(settings))
+    if slots is not None and p.P is None:
+        slots[key] = solver
+    return solver
+
+
 def solve_clarabel(
-    p: ConeProgram, settings: ClarabelSettings = ClarabelSettings()
+    p: ConeProgram,
+    settings: ClarabelSettings = ClarabelSettings(),
+    slots: dict | None = None,
 ) -> ConeSolution:
     """Solve ``p``; infeasibility is a status, any other failure raises.
+
+    ``slots``: where to keep the solver for the next program of the same
+    sparsity (`parametric.Workspace.solvers`), or None for a one-off solve.
 
     Raises:
         SolverFailed: the solver stopped without an answer (iteration or
             time limit, numerical trouble, dual infeasibility).
     """
-    n = p.shape[1]
-    P = p.P if p.P is not None else sp.csc_matrix((n, n))
     t0 = time.perf_counter()
-    solver = clarabel.DefaultSolver(P, p.q, p.A, p.b, _cones(p), _settings(settings))
+    solver = _solver(p, settings, slots)
     sol = solver.solve()
     solve_s = time.perf_counter() - t0
     raw = str(sol.status)
     status = _STATUS.get(raw)
     if status is None:
+        if slots is not None:
+            slots.pop(("clarabel", settings), None)
         raise SolverFailed("clarabel", raw, p)
     return ConeSolution(
         status=status,
