@@ -386,7 +386,12 @@ class TableReader:
         return TableReader(value, label=label, source=self.source, error=self.error)
 
     def tables(
-        self, key: str, *, non_empty: bool = False, max_count: int | None = None
+        self,
+        key: str,
+        *,
+        non_empty: bool = False,
+        max_count: int | None = None,
+        why: str = "",
     ) -> list[TableReader]:
         """The array of tables ``key`` (``[[key]]``), one reader per table.
 
@@ -396,6 +401,7 @@ class TableReader:
                 an empty one).
             max_count: The most tables accepted, if any; checked on the
                 parsed list before any reader is made.
+            why: Where the limit is explained, for the message (``"(docs/x.md)"``).
 
         Returns:
             Readers labelled ``[[key]][0]``, ``[[key]][1]``, ...
@@ -413,7 +419,8 @@ class TableReader:
             raise self.error(
                 label,
                 value,
-                f"at most {max_count} tables (it has {len(value)})",
+                f"at most {max_count} tables (it has {len(value)})"
+                + (f" {why}" if why else ""),
                 self.source,
             )
         return [

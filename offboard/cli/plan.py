@@ -1,6 +1,8 @@
 """``offboard plan MISSION``: plan a mission file (or a swarm file) and print it.
 
-Prints a summary, or one JSON object with ``--json``. Exit codes: 0
+Prints a summary, or one JSON object with ``--json``; a plan that takes
+longer than ``--progress-after`` (1 s) says so on stderr
+(`offboard.planning.progress`). Exit codes: 0
 planned; 1 the mission is infeasible (the diagnosis is printed); 2 bad
 input (mission file or arguments); 3 the solver failed.
 """
@@ -11,6 +13,7 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 
 from offboard.cli.common import (
     EXIT_BAD_INPUT,
@@ -20,7 +23,7 @@ from offboard.cli.common import (
     print_error,
 )
 from offboard.mission.file import load_mission, shipped_missions
-from offboard.mission.model import Mission, MissionError, TimeMode
+from offboard.mission.model import Mission, MissionError, TimeMode, check_tf_limit
 from offboard.mission.swarm_file import is_swarm_file, load_swarm
 from offboard.planning import (
     METHODS,
@@ -31,6 +34,12 @@ from offboard.planning import (
     SolverFailed,
     plan,
     plan_swarm,
+)
+from offboard.planning.progress import (
+    SLOW_S,
+    announce_if_slow,
+    mission_line,
+    swarm_line,
 )
 
 
@@ -50,6 +59,18 @@ def add_plan_parser(sub) -> None:
     p.add_argument(
         "--method", choices=METHODS, default="stacked", help="swarm files: how"
     )
+    p.add_argument(
+        "--progress-after",
+        type=float,
+        default=SLOW_S,
+        metavar="S",
+        help="say what is being planned on stderr when it takes longer than this "
+        f"(default {SLOW_S:g} s; 0: at once)",
+    )
+
+
+def _stderr(line: str) -> None:
+    print(f"offboard: {line}", file=sys.stderr, flush=True)
 
 
 def _override(m: Mission, steps: int | None, tf: str | None) -> Mission:
@@ -65,6 +86,7 @@ def _override(m: Mission, steps: int | None, tf: str | None) -> Mission:
         seconds = float(tf)
     except ValueError:
         raise MissionError("--tf", tf, 'a time in s, "min" or "min_fuel"') from None
+    check_tf_limit(seconds, "--tf")
     return dataclasses.replace(m.with_tf(seconds), time_mode=TimeMode.FIXED)
 
 
@@ -136,7 +158,8 @@ def run_plan(args: argparse.Namespace) -> int:
         settings = PlannerSettings(
             backend=args.backend, qp_solver=args.qp_solver, azimuth_facets=args.facets
         )
-        result = plan(mission, settings)
+        with announce_if_slow(mission_line(mission), _stderr, args.progress_after):
+            result = plan(mission, settings)
         reference = None
         if args.backend != "clarabel" and not args.json:
             fixed = dataclasses.replace(
@@ -161,7 +184,10 @@ def run_plan(args: argparse.Namespace) -> int:
 def run_plan_swarm(args: argparse.Namespace) -> int:
     """``offboard plan SWARM.toml``: per-vehicle fuel and the separation."""
     try:
-        result = plan_swarm(load_swarm(args.mission), method=args.method)
+        swarm = load_swarm(args.mission)
+        line = swarm_line(swarm, args.method)
+        with announce_if_slow(line, _stderr, args.progress_after):
+            result = plan_swarm(swarm, method=args.method)
     except (MissionError, ValueError) as exc:
         print_error(args, "bad_input", str(exc))
         return EXIT_BAD_INPUT

@@ -34,6 +34,7 @@ from offboard.mission.model import (
     TimeMode,
     VehicleLimits,
     Waypoint,
+    check_tf_limit,
 )
 from offboard.mission.obstacles import Box, Cylinder
 from offboard.shipped import find_file, shipped_names
@@ -117,7 +118,7 @@ def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mis
         vehicle=_vehicle(sections["vehicle"]),
         tf=tf,
         time_mode=mode,
-        steps=sections["time"].integer("steps", high=limits.MAX_STEPS),
+        steps=sections["time"].integer("steps"),  # its limit: `check_limits`
         room_lower=_vector(room, "lower", free=-math.inf),
         room_upper=_vector(room, "upper", free=math.inf),
         start_position=_vector(start, "position"),
@@ -126,14 +127,18 @@ def mission_from_dict(doc: dict[str, Any], default_name: str = "mission") -> Mis
         final_velocity=_vector(final, "velocity"),
         waypoints=tuple(
             _waypoint(i, w)
-            for i, w in enumerate(root.tables("waypoints", max_count=limits.MAX_TABLES))
+            for i, w in enumerate(
+                root.tables("waypoints", max_count=limits.MAX_TABLES, why=limits.WHY)
+            )
         ),
         corridors=tuple(
             _corridor(i, c)
-            for i, c in enumerate(root.tables("corridors", max_count=limits.MAX_TABLES))
+            for i, c in enumerate(
+                root.tables("corridors", max_count=limits.MAX_TABLES, why=limits.WHY)
+            )
         ),
         obstacles=obstacles_from_tables(
-            root.tables("obstacles", max_count=limits.MAX_OBSTACLES)
+            root.tables("obstacles", max_count=limits.MAX_OBSTACLES, why=limits.WHY)
         ),
     )
 
@@ -234,12 +239,15 @@ def _time(t: TableReader, timed: bool) -> tuple[float, TimeMode]:
         ref = t.number("reference_tf")
         if ref <= 0:
             t.fail("reference_tf", ref, "a time > 0 s")
+        check_tf_limit(ref, t.name("reference_tf"))
         return ref, modes[raw]
     if "reference_tf" in t:
         t.fail(
             "reference_tf", t.get("reference_tf"), 'only with tf = "min" or "min_fuel"'
         )
-    return t.number("tf"), TimeMode.FIXED
+    tf = t.number("tf")
+    check_tf_limit(tf, t.name("tf"))
+    return tf, TimeMode.FIXED
 
 
 def _waypoint(i: int, t: TableReader) -> Waypoint:

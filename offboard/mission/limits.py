@@ -31,6 +31,8 @@ docs/missions.md has the table):
 
 from __future__ import annotations
 
+WHY = "(docs/missions.md, Limits)"
+"""Where the limits are explained, for the messages."""
 MAX_FILE_BYTES = 1 << 20
 """A mission or swarm file is at most 1 MiB."""
 MAX_NESTING = 16

@@ -88,7 +88,7 @@ class VehicleLimits:
             and (self.jerk_max <= limits.MAX_JERK_M_S3 or self.jerk_max == math.inf),
             "[vehicle].jerk_max",
             self.jerk_max,
-            f"a rate in (0, {limits.MAX_JERK_M_S3:g}] m/s^3 (docs/missions.md, Limits)",
+            f"a rate in (0, {limits.MAX_JERK_M_S3:g}] m/s^3 {limits.WHY}",
         )
 
     @property
@@ -273,26 +273,21 @@ def validate(m: Mission) -> None:
         _check_obstacle(m, i, o)
 
 
-_LIMITS = "(docs/missions.md, Limits)"
+_LIMITS = limits.WHY
 
 
 def check_limits(m: Mission) -> None:
     """Raise `MissionError` on the first value of ``m`` beyond `limits`.
 
-    O(N + waypoints + corridors); runs before anything else is checked or
-    built, so no later check works on an oversize or extreme mission.
+    O(waypoints + corridors); runs before anything else is checked or
+    built, so no later check works on an oversize or extreme mission. The
+    final time's limit is checked where it comes in (`check_tf_limit`).
     """
     _check(
         m.steps <= limits.MAX_STEPS,
         "[time].steps",
         m.steps,
         f"an int in [2, {limits.MAX_STEPS}] {_LIMITS}",
-    )
-    _check(
-        m.tf <= limits.MAX_TF_S,
-        "[time].tf",
-        m.tf,
-        f"a time <= {limits.MAX_TF_S:g} s {_LIMITS}",
     )
     counts = (
         ("[[waypoints]]", len(m.waypoints), _distinct_waypoints(m)),
@@ -328,6 +323,16 @@ def check_limits(m: Mission) -> None:
             f"components within +-{limits.MAX_SPEED_M_S:g} m/s {_LIMITS}",
         )
     _check_thrust_to_weight(m.vehicle, float(np.linalg.norm(m.gravity)))
+
+
+def check_tf_limit(tf: float, key: str = "[time].tf") -> None:
+    """Raise `MissionError` when a final time asked for is over `limits.MAX_TF_S`.
+
+    Checked where a final time comes in (the file's ``tf`` and
+    ``reference_tf``, ``offboard plan --tf``), not on every `Mission`: a
+    minimum-time search may try up to 100 times the mission's tf.
+    """
+    _check(tf <= limits.MAX_TF_S, key, tf, f"a time <= {limits.MAX_TF_S:g} s {_LIMITS}")
 
 
 def _distinct_waypoints(m: Mission) -> int:

@@ -74,7 +74,7 @@ def validate_swarm(s: Swarm) -> None:
         raise MissionError(
             "[[vehicles]]",
             s.size,
-            f"at most {limits.MAX_VEHICLES} vehicles (docs/missions.md, Limits)",
+            f"at most {limits.MAX_VEHICLES} vehicles {limits.WHY}",
         )
     if len(s.vehicle_names) != len(s.missions):
         raise MissionError(

@@ -70,9 +70,11 @@ def swarm_from_dict(doc: dict[str, Any], default_name: str = "swarm") -> Swarm:
     separation = root.get("min_separation")
     if not is_finite_number(separation) or separation <= 0:
         root.fail("min_separation", separation, "a distance > 0 m")
-    vehicles = root.tables("vehicles", non_empty=True, max_count=limits.MAX_VEHICLES)
+    vehicles = root.tables(
+        "vehicles", non_empty=True, max_count=limits.MAX_VEHICLES, why=limits.WHY
+    )
     shared = obstacles_from_tables(
-        root.tables("obstacles", max_count=limits.MAX_OBSTACLES)
+        root.tables("obstacles", max_count=limits.MAX_OBSTACLES, why=limits.WHY)
     )
     missions, names = [], []
     for i, v in enumerate(vehicles):

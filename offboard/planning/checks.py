@@ -52,15 +52,26 @@ def intersample_check(
     m: Mission, t: np.ndarray, position: np.ndarray, velocity: np.ndarray,
     accel: np.ndarray,
 ) -> IntersampleCheck:  # fmt: skip
-    """Worst continuous-time violation of the room and corridor bounds."""
+    """Worst continuous-time violation of the room and corridor bounds.
+
+    Identical corridors (same window and bounds) are measured once, the
+    copies given the first one's violation (`offboard.planning.duplicates`):
+    2000 copies cost what one does.
+    """
     a = accel + m.gravity
     boxes = [("room", (0.0, m.tf), m.room_lower, m.room_upper)] + [
         (f"corridor[{j}]", (c.start, c.end), c.lower, c.upper)
         for j, c in enumerate(m.corridors)
     ]
     worst, by_block = (0.0, "", 0.0), {}
+    measured: dict[tuple[float, float, bytes, bytes], tuple[float, float]] = {}
     for name, window, lower, upper in boxes:
-        amount, when = _box_violation(t, position, velocity, a, window, lower, upper)
+        key = (*window, lower.tobytes(), upper.tobytes())
+        if key not in measured:
+            measured[key] = _box_violation(
+                t, position, velocity, a, window, lower, upper
+            )
+        amount, when = measured[key]
         by_block[name] = amount
         if amount > worst[0]:
             worst = (amount, name, when)
