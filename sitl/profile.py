@@ -21,6 +21,7 @@ from pathlib import Path
 
 from protocol.config_file import InputError, TableReader, read_toml
 from protocol.frames import GRAVITY_M_S2
+from sitl.profile_realism import RealismParams, realism_params
 
 CONFIGURATIONS = ("plus", "x")
 """Motor layouts: "+" (CF1.0, FW-2014) and "X" (CF2.x)."""
@@ -240,6 +241,8 @@ class Profile:
         commander: setpoint rules and watchdog.
         mixer: power distribution.
         tumble: tumble detector.
+        realism: the realism effects' parameters (`sitl.profile_realism`);
+            which are on is `sitl.physics.realism.Realism`.
         source: the file it was read from.
     """
 
@@ -254,6 +257,7 @@ class Profile:
     commander: CommanderParams
     mixer: MixerParams
     tumble: TumbleParams
+    realism: RealismParams
     source: str = ""
 
     @property
@@ -299,6 +303,7 @@ def _profile_from_dict(root: TableReader) -> Profile:
         "commander",
         "mixer",
         "tumble",
+        "realism",
     )
     motors = root.table("motors")
     return Profile(
@@ -313,6 +318,7 @@ def _profile_from_dict(root: TableReader) -> Profile:
         commander=_commander(root.table("commander")),
         mixer=_mixer(root.table("mixer")),
         tumble=_tumble(root.table("tumble")),
+        realism=realism_params(root.table("realism")),
         source=root.source,
     )
 

@@ -16,6 +16,14 @@ Frames: world x, y horizontal, z up; body FLU; ``q_world_body`` =
 [w, x, y, z]. SI units, except the firmware's own: setpoint fields (deg,
 deg/s, counts) and motor commands (counts).
 
+``realism`` (`sitl.physics.realism.Realism`, all off by default: the
+idealised vehicle) adds the profile's ``[realism.*]`` effects: the
+firmware's tick semantics (``firmware``), the battery-compensated thrust
+(``thrust``), a LiPo that sags and drains (``battery``: it is read at the
+start of each stabilizer tick, the firmware low-passes it for the
+compensation, the motors see it), and the rotor effects of
+`sitl.physics.dynamics` (``drag``, ``rotor-lag``, ``ground-effect``).
+
 ``set_motors_enabled(False)`` is the emulator's "disarmed": motor commands
 are forced to 0 after the mixer, whatever the setpoints (the firmware does
 not know; its PIDs still run and see thrust as commanded). A Crazyflie
@@ -29,11 +37,14 @@ import random
 from collections.abc import Sequence
 
 from sitl.firmware.attitude_controller import AttitudeController
+from sitl.firmware.battery_compensation import CompensatedThrust, UncompensatedThrust
 from sitl.firmware.commander import Commander, CommanderState, LegacySetpoint
 from sitl.firmware.mixer import mix_plus_2014, mix_x_legacy, motor_layout
 from sitl.firmware.pid import LowPass2
 from sitl.firmware.thrust_map import thrust_function
+from sitl.physics.battery import Battery
 from sitl.physics.dynamics import RigidBody
+from sitl.physics.realism import Realism
 from sitl.profile import Profile
 
 _DEG = 180.0 / math.pi
@@ -52,6 +63,7 @@ class Vehicle:
         yaw_world: float = 0.0,
         seed: int | None = None,
         attitude_noise_rad: float = 0.0,
+        realism: Realism | None = None,
     ):
         """Boot a vehicle at rest, level, motors stopped.
 
@@ -63,6 +75,7 @@ class Vehicle:
             attitude_noise_rad: standard deviation of white Gaussian noise on
                 each Euler angle the controller sees, rad (0: an ideal
                 estimate, the default).
+            realism: the realism effects on (None: none, the ideal vehicle).
         """
         self.profile = profile
         air = profile.airframe
@@ -78,7 +91,13 @@ class Vehicle:
         q = (math.cos(half), 0.0, 0.0, math.sin(half))
         self._body.set_state(tuple(position_world), (0.0, 0.0, 0.0), q)
         self._thrust_n = thrust_function(profile.thrust_map)
-        self._controller = AttitudeController(profile.controller, profile.rates)
+        self.realism = realism = realism or Realism()
+        semantics = profile.realism.firmware if realism.firmware else None
+        self._controller = AttitudeController(
+            profile.controller, profile.rates, semantics
+        )
+        self._setup_power(realism)
+        self._setup_aero(realism)
         self._commander = Commander(profile)
         rates = profile.rates
         self._main_div = 1000 // rates.main_hz
@@ -98,6 +117,39 @@ class Vehicle:
         self._last_setpoint: LegacySetpoint | None = None
         self.rng = random.Random(seed)
         self._attitude_noise_deg = attitude_noise_rad * _DEG
+
+    def _setup_power(self, realism: Realism) -> None:
+        """The supply (battery or constant) and the command -> thrust path."""
+        p = self.profile
+        bat = p.realism.battery
+        self._supply_v = bat.map_reference_v
+        self._battery = None
+        if realism.battery:
+            self._battery = Battery(bat, p.weight_n / 4.0)
+            self._supply_v = self._battery.voltage_v
+        self._compensation = None
+        self._power: CompensatedThrust | UncompensatedThrust | None = None
+        if realism.thrust and p.realism.compensation is not None:
+            self._compensation = CompensatedThrust(
+                p.realism.compensation, p.rates.main_hz
+            )
+            self._power = self._compensation
+        elif realism.battery:
+            self._power = UncompensatedThrust(self._thrust_n, bat.map_reference_v)
+
+    def _setup_aero(self, realism: Realism) -> None:
+        aero = self.profile.realism.aero
+        if realism.drag or realism.rotor_lag or realism.ground_effect:
+            self._body.set_aero(
+                aero.thrust_coefficient_n_s2,
+                speed_lag=realism.rotor_lag,
+                ground_effect=(aero.rotor_radius_m, aero.rotor_height_m)
+                if realism.ground_effect
+                else None,
+                rotor_drag_kg_per_rad=aero.rotor_drag_kg_per_rad
+                if realism.drag
+                else None,
+            )
 
     # -- inputs -------------------------------------------------------------
 
@@ -170,6 +222,11 @@ class Vehicle:
     # -- the firmware ---------------------------------------------------------
 
     def _firmware_tick(self) -> None:
+        if self._battery is not None:
+            thrusts = self._body.thrusts
+            self._supply_v = self._battery.update(thrusts, self._main_div * self.DT)
+        if self._compensation is not None:
+            self._compensation.filter(self._supply_v)
         self._step += 1
         step = self._step
         body = self._body
@@ -196,6 +253,11 @@ class Vehicle:
         motors = self._motors = mix(
             ctrl.thrust, ctrl.roll_out, ctrl.pitch_out, ctrl.yaw_out, self._idle
         )
+        if self._power is not None:
+            f, v = self._power.thrust_n, self._supply_v
+            self._targets = (f(motors[0], v), f(motors[1], v), f(motors[2], v),
+                             f(motors[3], v))  # fmt: skip
+            return
         f = self._thrust_n
         self._targets = (f(motors[0]), f(motors[1]), f(motors[2]), f(motors[3]))
 
@@ -271,6 +333,21 @@ class Vehicle:
         """Actual thrust of M1..M4 (after the motor lag), N."""
         f = self._body.thrusts
         return (f[0], f[1], f[2], f[3])
+
+    @property
+    def battery_voltage_v(self) -> float | None:
+        """The cell's terminal voltage, V; None without the ``battery`` effect."""
+        return None if self._battery is None else self._battery.voltage_v
+
+    @property
+    def battery_remaining(self) -> float | None:
+        """The cell's state of charge, 0 ... 1; None without the ``battery`` effect."""
+        return None if self._battery is None else self._battery.soc
+
+    @property
+    def battery_current_a(self) -> float | None:
+        """The current drawn, A; None without the ``battery`` effect."""
+        return None if self._battery is None else self._battery.current_a
 
     @property
     def motors_enabled(self) -> bool:

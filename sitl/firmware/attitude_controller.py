@@ -20,6 +20,20 @@ firmware's step counter (crazyflie.md §2, §6):
 4. If thrust == 0: the outputs are 0, every PID restarts from the current
    measurement (integral 0) and the yaw angle setpoint from the current yaw.
 
+With the firmware's tick semantics (``semantics``, the realism effect
+``firmware``; crazyflie.md §14b, §14.3) instead:
+
+- the angle PID integrates and differentiates with ``attitude_dt_s`` (FW-2014:
+  1/500 s while it runs at 250 Hz);
+- thrust is latched: taken from the setpoint only on attitude ticks and held
+  between them, and the thrust == 0 test of step 4 reads the held value;
+- the reset sets the rate PIDs' previous measurement to 0, not to the gyro
+  (the first D term after it sees the whole gyro value as a step);
+- with ``float32``, the PIDs and the yaw target are computed in single
+  precision, rounded after each operation as on the vehicle
+  (`sitl.firmware.pid.Pid32`; the yaw target ``yaw_des + rate·dt`` wrapped by
+  ±360° steps).
+
 Angles in degrees (roll > 0: right side down; pitch: legacy, > 0 nose up;
 yaw > 0: counter-clockwise from above), rates in deg/s, outputs in counts.
 """
@@ -28,8 +42,14 @@ from __future__ import annotations
 
 import math
 
-from sitl.firmware.pid import Pid
+from sitl.firmware.pid import Pid, Pid32, f32, wrap32
 from sitl.profile import ControllerParams, LoopRates
+from sitl.profile_realism import FirmwareSemantics
+
+
+def _yaw_target_f32(yaw_des: float, rate: float, dt: float) -> float:
+    """The firmware's yaw target step in single precision: capAngle(yaw + rate dt)."""
+    return wrap32(f32(yaw_des + f32(f32(rate) * dt)))
 
 
 class AttitudeController:
@@ -50,29 +70,45 @@ class AttitudeController:
         "att_div", "rate_div", "dt_att", "limit", "roll", "pitch", "yaw",
         "roll_rate", "pitch_rate", "yaw_rate", "thrust", "roll_out", "pitch_out",
         "yaw_out", "roll_rate_des", "pitch_rate_des", "yaw_rate_des", "yaw_des",
+        "latched", "reset_zero", "yaw_f32", "dt_yaw32",
     )  # fmt: skip
 
-    def __init__(self, params: ControllerParams, rates: LoopRates):
+    def __init__(
+        self,
+        params: ControllerParams,
+        rates: LoopRates,
+        semantics: FirmwareSemantics | None = None,
+    ):
         """Build the six (or five) PIDs at the profile's loop rates.
 
         Args:
             params: gains, D-term style, yaw mode, output limit.
             rates: loop rates, Hz.
+            semantics: the firmware's tick semantics (realism effect
+                ``firmware``); None: the idealised controller.
         """
         self.att_div = rates.main_hz // rates.attitude_hz
         self.rate_div = rates.main_hz // rates.rate_hz
         self.dt_att = 1.0 / rates.attitude_hz
+        self.latched = self.reset_zero = self.yaw_f32 = False
+        if semantics is not None:
+            self.dt_att = semantics.attitude_dt_s
+            self.latched = semantics.thrust_latched
+            self.reset_zero = semantics.rate_reset_to_zero
+            self.yaw_f32 = semantics.float32
+        self.dt_yaw32 = f32(self.dt_att)
+        pid = Pid32 if self.yaw_f32 else Pid
         dt_rate = 1.0 / rates.rate_hz
         on_meas = params.d_term == "measurement"
         self.limit = params.rate_output_limit
-        self.roll = Pid(params.roll_angle, self.dt_att, on_meas)
-        self.pitch = Pid(params.pitch_angle, self.dt_att, on_meas)
+        self.roll = pid(params.roll_angle, self.dt_att, on_meas)
+        self.pitch = pid(params.pitch_angle, self.dt_att, on_meas)
         self.yaw = None
         if params.yaw_angle is not None:
-            self.yaw = Pid(params.yaw_angle, self.dt_att, on_meas, wrap=True)
-        self.roll_rate = Pid(params.roll_rate, dt_rate, on_meas)
-        self.pitch_rate = Pid(params.pitch_rate, dt_rate, on_meas)
-        self.yaw_rate = Pid(params.yaw_rate, dt_rate, on_meas)
+            self.yaw = pid(params.yaw_angle, self.dt_att, on_meas, wrap=True)
+        self.roll_rate = pid(params.roll_rate, dt_rate, on_meas)
+        self.pitch_rate = pid(params.pitch_rate, dt_rate, on_meas)
+        self.yaw_rate = pid(params.yaw_rate, dt_rate, on_meas)
         self.thrust = 0.0
         self.roll_out = self.pitch_out = self.yaw_out = 0
         self.roll_rate_des = self.pitch_rate_des = self.yaw_rate_des = 0.0
@@ -80,7 +116,9 @@ class AttitudeController:
 
     def needs_attitude(self, step: int, thrust: float) -> bool:
         """Whether `update` at ``step`` reads the measured attitude."""
-        return step % self.att_div == 0 or thrust == 0
+        if step % self.att_div == 0:
+            return True
+        return (self.thrust if self.latched else thrust) == 0
 
     def update(
         self,
@@ -108,8 +146,13 @@ class AttitudeController:
             self.roll_rate_des = self.roll.update(roll_sp, roll)
             self.pitch_rate_des = self.pitch.update(pitch_sp, pitch)
             if self.yaw is not None:
-                yaw_des = self.yaw_des + yaw_rate_sp * self.dt_att
-                self.yaw_des = math.remainder(yaw_des, 360.0)
+                if self.yaw_f32:
+                    self.yaw_des = _yaw_target_f32(
+                        self.yaw_des, yaw_rate_sp, self.dt_yaw32
+                    )
+                else:
+                    yaw_des = self.yaw_des + yaw_rate_sp * self.dt_att
+                    self.yaw_des = math.remainder(yaw_des, 360.0)
                 self.yaw_rate_des = self.yaw.update(self.yaw_des, yaw)
         if self.yaw is None:
             self.yaw_rate_des = yaw_rate_sp
@@ -122,8 +165,9 @@ class AttitudeController:
             self.pitch_out = int(lim if out > lim else -lim if out < -lim else out)
             out = self.yaw_rate.update(self.yaw_rate_des, gz)
             self.yaw_out = -int(lim if out > lim else -lim if out < -lim else out)
-        self.thrust = thrust
-        if thrust == 0:
+        if not self.latched or step % self.att_div == 0:
+            self.thrust = thrust
+        if self.thrust == 0:
             self.reset(attitude, gyro)
 
     def reset(
@@ -133,7 +177,8 @@ class AttitudeController:
 
         Args:
             attitude: roll, legacy pitch, yaw, deg.
-            gyro: body rates x, y, z FLU, deg/s.
+            gyro: body rates x, y, z FLU, deg/s (ignored with the
+                firmware's reset to 0).
         """
         roll, pitch, yaw = attitude
         self.roll_out = self.pitch_out = self.yaw_out = 0
@@ -141,7 +186,9 @@ class AttitudeController:
         self.pitch.reset(pitch)
         if self.yaw is not None:
             self.yaw.reset(yaw)
-        self.yaw_des = yaw
+        self.yaw_des = f32(yaw) if self.yaw_f32 else yaw
+        if self.reset_zero:
+            gyro = (0.0, 0.0, 0.0)
         self.roll_rate.reset(gyro[0])
         self.pitch_rate.reset(-gyro[1])
         self.yaw_rate.reset(gyro[2])

@@ -17,8 +17,26 @@ Units are the loop's: degrees and deg/s in, deg/s or motor counts out.
 from __future__ import annotations
 
 import math
+import struct
 
 from sitl.profile import PidGains
+
+_F32 = struct.Struct("<f")
+_pack, _unpack = _F32.pack, _F32.unpack
+
+
+def f32(x: float) -> float:
+    """``x`` rounded to the nearest float32 (as a C ``float`` holds it)."""
+    return _unpack(_pack(x))[0]
+
+
+def wrap32(x: float) -> float:
+    """The firmware's angle wrap in single precision: ±360° steps into ±180°."""
+    while x > 180.0:
+        x = f32(x - 360.0)
+    while x < -180.0:
+        x = f32(x + 360.0)
+    return x
 
 
 class Pid:
@@ -84,6 +102,64 @@ class Pid:
         self.integral = 0.0
         self.prev_error = 0.0
         self.prev_measured = measured
+
+
+class Pid32(Pid):
+    """`Pid` computed as the firmware does, in single precision.
+
+    Every input, gain and intermediate is rounded to float32 after each
+    operation, in the firmware's order: P, then D, then I (the integral
+    clamped), then the feed-forward, each added to the output. (A product
+    or sum of two float32 values is exact in double precision, so one
+    rounding per operation gives the float32 result.)
+    """
+
+    __slots__ = ()
+
+    def __init__(
+        self, gains: PidGains, dt: float, d_on_measurement: bool, wrap: bool = False
+    ):
+        super().__init__(gains, dt, d_on_measurement, wrap)
+        self.kp, self.ki, self.kd = f32(self.kp), f32(self.ki), f32(self.kd)
+        self.kff, self.i_limit = f32(self.kff), f32(self.i_limit)
+        self.out_limit, self.dt = f32(self.out_limit), f32(self.dt)
+
+    def update(self, desired: float, measured: float) -> float:
+        """One loop tick in float32: the output for ``desired`` and ``measured``."""
+        desired = _unpack(_pack(desired))[0]
+        measured = _unpack(_pack(measured))[0]
+        error = _unpack(_pack(desired - measured))[0]
+        if self.wrap:
+            error = wrap32(error)
+        dt = self.dt
+        out = _unpack(_pack(self.kp * error))[0]
+        if self.on_measurement:
+            delta = _unpack(_pack(measured - self.prev_measured))[0]
+            if self.wrap:
+                delta = wrap32(delta)
+            deriv = _unpack(_pack(-delta / dt))[0]
+        else:
+            deriv = _unpack(_pack((_unpack(_pack(error - self.prev_error))[0]) / dt))[0]
+        self.prev_measured = measured
+        self.prev_error = error
+        if self.kd:
+            out = _unpack(_pack(out + _unpack(_pack(self.kd * deriv))[0]))[0]
+        integral = _unpack(_pack(self.integral + _unpack(_pack(error * dt))[0]))[0]
+        limit = self.i_limit
+        if limit:
+            integral = limit if integral > limit else max(integral, -limit)
+        self.integral = integral
+        out = _unpack(_pack(out + _unpack(_pack(self.ki * integral))[0]))[0]
+        if self.kff:
+            out = _unpack(_pack(out + _unpack(_pack(self.kff * desired))[0]))[0]
+        limit = self.out_limit
+        if limit:
+            out = limit if out > limit else max(out, -limit)
+        return out
+
+    def reset(self, measured: float) -> None:
+        """Forget the integral and the history; start from ``measured`` (float32)."""
+        super().reset(f32(measured))
 
 
 class LowPass2:

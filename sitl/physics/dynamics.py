@@ -29,6 +29,17 @@ One step of ``dt`` (`RigidBody.step`), in this order:
    vertical component of thrust plus external force is below its weight;
    that is `RigidBody.on_ground` (the "landed" flag). A touchdown faster
    than ``crash_speed_m_s`` sets ``crashed`` (latched).
+
+Realism effects (`RigidBody.set_aero`; off by default, `sitl.physics.realism`):
+
+- ``rotor-lag``: step 1 lags each rotor's speed instead of its thrust:
+  w_cmd = sqrt(F_cmd / kf), w += (w_cmd - w)(1 - exp(-dt/tau)), F = kf w^2;
+- ``ground-effect``: every rotor's thrust (force and torques) is scaled by
+  Cheeseman-Bennett's 1 / (1 - (R / 4 z)^2), z the rotor plane's height
+  (body height + the rotor height when landed), floored at R / 2 (a gain of
+  at most 4/3, where the formula leaves its range);
+- ``drag``: FÖRSTER's rotor drag F = -K (sum of rotor speeds w_i) v_body
+  (K diagonal, body frame; w_i = sqrt(F_i / kf)) joins the forces of step 2.
 """
 
 from __future__ import annotations
@@ -60,7 +71,8 @@ class RigidBody:
         "qw", "qx", "qy", "qz", "wx", "wy", "wz",
         "thrusts", "on_ground", "crashed", "impact_speed",
         "dt", "mass", "jx", "jy", "jz", "drag", "crash_speed", "alpha",
-        "rx", "ry", "yaw_k",
+        "rx", "ry", "yaw_k", "kf", "speed_lag", "omegas", "ground_r", "ground_h",
+        "rotor_drag",
     )  # fmt: skip
 
     def __init__(
@@ -91,9 +103,47 @@ class RigidBody:
         self.ry = tuple(y for _, y in layout.positions_m)
         self.yaw_k = tuple(s * torque_per_thrust_m for s in layout.spins)
         self.thrusts = [0.0, 0.0, 0.0, 0.0]
+        self.kf = 0.0
+        self.speed_lag = False
+        self.omegas = [0.0, 0.0, 0.0, 0.0]
+        self.ground_r = 0.0
+        self.ground_h = 0.0
+        self.rotor_drag: tuple[float, float, float] | None = None
         self.crashed = False
         self.impact_speed = 0.0
         self.set_state((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+
+    def set_aero(
+        self,
+        thrust_coefficient_n_s2: float,
+        speed_lag: bool = False,
+        ground_effect: tuple[float, float] | None = None,
+        rotor_drag_kg_per_rad: tuple[float, float, float] | None = None,
+    ) -> None:
+        """Turn on the rotor effects of the module docstring.
+
+        Args:
+            thrust_coefficient_n_s2: kf of F = kf w^2, N/(rad/s)^2.
+            speed_lag: the motor lag acts on rotor speed (``rotor-lag``).
+            ground_effect: (rotor radius, rotor height when landed), m;
+                None: no ground effect.
+            rotor_drag_kg_per_rad: (Kx, Ky, Kz), kg/rad; None: no rotor drag.
+        """
+        self.kf = thrust_coefficient_n_s2
+        self.speed_lag = speed_lag
+        self.omegas = [math.sqrt(max(f, 0.0) / self.kf) for f in self.thrusts]
+        self.ground_r, self.ground_h = ground_effect or (0.0, 0.0)
+        self.rotor_drag = rotor_drag_kg_per_rad
+
+    def ground_effect_gain(self) -> float:
+        """Cheeseman-Bennett thrust gain at the current height (1: none)."""
+        r = self.ground_r
+        if r <= 0.0:
+            return 1.0
+        z = self.pz + self.ground_h
+        z = z if z > 0.5 * r else 0.5 * r
+        k = r / (4.0 * z)
+        return 1.0 / (1.0 - k * k)
 
     def set_state(
         self,
@@ -149,10 +199,16 @@ class RigidBody:
         dt = self.dt
         th = self.thrusts
         k = self.alpha
-        t1 = th[0] = th[0] + k * (f1 - th[0])
-        t2 = th[1] = th[1] + k * (f2 - th[1])
-        t3 = th[2] = th[2] + k * (f3 - th[2])
-        t4 = th[3] = th[3] + k * (f4 - th[3])
+        if self.speed_lag:
+            t1, t2, t3, t4 = self._lag_speeds(f1, f2, f3, f4)
+        else:
+            t1 = th[0] = th[0] + k * (f1 - th[0])
+            t2 = th[1] = th[1] + k * (f2 - th[1])
+            t3 = th[2] = th[2] + k * (f3 - th[2])
+            t4 = th[3] = th[3] + k * (f4 - th[3])
+        if self.ground_r > 0.0:
+            g = self.ground_effect_gain()
+            t1, t2, t3, t4 = t1 * g, t2 * g, t3 * g, t4 * g
         total = t1 + t2 + t3 + t4
         w, x, y, z = self.qw, self.qx, self.qy, self.qz
         # body z in the world: third column of R(q)
@@ -169,6 +225,11 @@ class RigidBody:
         ax = (total * bx + ext_x - c * vx) / m
         ay = (total * by + ext_y - c * vy) / m
         az = (fz - c * vz) / m
+        if self.rotor_drag is not None:
+            dx, dy, dz = self._rotor_drag_world()
+            ax += dx / m
+            ay += dy / m
+            az += dz / m
         h = 0.5 * dt * dt
         self.px += vx * dt + ax * h
         self.py += vy * dt + ay * h
@@ -183,6 +244,40 @@ class RigidBody:
             if self.impact_speed > self.crash_speed:
                 self.crashed = True
             self._settle()
+
+    def _lag_speeds(
+        self, f1: float, f2: float, f3: float, f4: float
+    ) -> tuple[float, float, float, float]:
+        """Lag each rotor's speed toward sqrt(F_cmd / kf); the thrusts kf w^2."""
+        k, kf, om, th = self.alpha, self.kf, self.omegas, self.thrusts
+        for i, f in enumerate((f1, f2, f3, f4)):
+            w = om[i]
+            w += k * (math.sqrt(f / kf if f > 0.0 else 0.0) - w)
+            om[i] = w
+            th[i] = kf * w * w
+        return th[0], th[1], th[2], th[3]
+
+    def _rotor_drag_world(self) -> tuple[float, float, float]:
+        """FÖRSTER's rotor drag -K (sum w_i) v_body, turned into the world, N."""
+        kx, ky, kz = self.rotor_drag
+        kf = self.kf
+        spin = sum(math.sqrt(f / kf) for f in self.thrusts if f > 0.0)
+        w, x, y, z = self.qw, self.qx, self.qy, self.qz
+        r00 = 1.0 - 2.0 * (y * y + z * z)
+        r01 = 2.0 * (x * y - w * z)
+        r02 = 2.0 * (x * z + w * y)
+        r10 = 2.0 * (x * y + w * z)
+        r11 = 1.0 - 2.0 * (x * x + z * z)
+        r12 = 2.0 * (y * z - w * x)
+        r20 = 2.0 * (x * z - w * y)
+        r21 = 2.0 * (y * z + w * x)
+        r22 = 1.0 - 2.0 * (x * x + y * y)
+        vx, vy, vz = self.vx, self.vy, self.vz
+        bx = -kx * spin * (r00 * vx + r10 * vy + r20 * vz)  # -K spin R^T v
+        by = -ky * spin * (r01 * vx + r11 * vy + r21 * vz)
+        bz = -kz * spin * (r02 * vx + r12 * vy + r22 * vz)
+        return (r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz,
+                r20 * bx + r21 * by + r22 * bz)  # fmt: skip
 
     def _rotate(self, t1: float, t2: float, t3: float, t4: float) -> None:
         """Euler's equations and the quaternion exponential over one step."""
