@@ -6,7 +6,12 @@ What is measured, on the shipped mission ``table_4_2``:
 
    - ``planner``: ``offboard.plan(m.with_steps(N))``, the end-to-end wall
      time of the call, with the formulation (``plan.stats.build_s``) and
-     solver (``plan.stats.solve_s``) parts of it;
+     solver (``plan.stats.solve_s``) parts of it. After the warm-up the
+     mission's structure and Clarabel solver are cached
+     (`offboard.planning.parametric`): each call is a data update;
+   - ``cold``: the same call with the cache emptied first (a first plan of
+     a new mission shape: build, assemble, Clarabel setup);
+   - ``qoco``: ``offboard.plan`` with the "qoco" backend (kept QOCO solver);
    - ``cvxpy-loop``: ``cvxpy_oracle.solve_loop`` (one constraint per time
      step), the wall time of the whole call (Problem build + CVXPY
      compilation + Clarabel);
@@ -61,6 +66,7 @@ import cvxpy_oracle
 
 import offboard
 from offboard import Mission, PlannerSettings, TimeMode
+from offboard.planning.parametric import PROGRAMS
 
 MISSION = "table_4_2"
 DEFAULT_STEPS = (25, 50, 100, 200, 400)
@@ -154,20 +160,30 @@ def machine_info() -> dict[str, Any]:
         "clarabel": version("clarabel"),
         "cvxpy": version("cvxpy"),
         "qpsolvers": version("qpsolvers"),
+        "qoco": version("qoco"),
     }
 
 
 def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str, Any]:
     """Planner vs CVXPY loop vs CVXPY vectorised at fixed tf on N = ``n``."""
     mn = m.with_steps(n)
+    qoco = PlannerSettings(backend="qoco")
+
+    def cold() -> offboard.Plan:
+        PROGRAMS.clear()
+        return offboard.plan(mn)
+
     runs = round_robin(
         {
             "planner": lambda: offboard.plan(mn),
+            "cold": cold,
+            "qoco": lambda: offboard.plan(mn, qoco),
             "cvxpy-loop": lambda: cvxpy_oracle.solve_loop(mn),
             "cvxpy-vec": lambda: cvxpy_oracle.solve_vectorised(mn),
         },
-        {"planner": repeats, "cvxpy-loop": loop_repeats, "cvxpy-vec": repeats},
-    )
+        {"planner": repeats, "cold": repeats, "qoco": repeats,
+         "cvxpy-loop": loop_repeats, "cvxpy-vec": repeats},
+    )  # fmt: skip
     planner, loop, vec = runs["planner"], runs["cvxpy-loop"], runs["cvxpy-vec"]
     for name in ("cvxpy-loop", "cvxpy-vec"):
         bad = {r.result.status for r in runs[name]} - {"optimal"}
@@ -175,9 +191,18 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
             print(f"  warning: N={n} {name} status {sorted(bad)}", file=sys.stderr)
     pl_ms = median_ms(walls(planner))
     loop_ms, vec_ms = median_ms(walls(loop)), median_ms(walls(vec))
+    cold_ms, qoco_ms = median_ms(walls(runs["cold"])), median_ms(walls(runs["qoco"]))
     return {
         "steps": n,
         "planner_ms": pl_ms,
+        "cold_ms": cold_ms,
+        "qoco_ms": qoco_ms,
+        "vec_over_cold": vec_ms / cold_ms,
+        "vec_over_qoco": vec_ms / qoco_ms,
+        "rel_fuel_qoco": max(
+            rel(q.result.fuel, v.result.objective)
+            for q, v in zip(runs["qoco"], vec, strict=False)
+        ),
         "planner_build_ms": median_ms([r.result.stats.build_s for r in planner]),
         "planner_solve_ms": median_ms([r.result.stats.solve_s for r in planner]),
         "planner_iterations": planner[0].result.stats.iterations,
@@ -266,12 +291,12 @@ def targets(
             value = value.get(key)
         return value
 
-    rows = [
-        ("N=50 planner median", get(fixed, 50, "planner_ms"), "<=", 3.0, "ms"),
-        ("N=50 loop/planner", get(fixed, 50, "loop_over_planner"), ">=", 40.0, "x"),
-        ("N=50 vec/planner", get(fixed, 50, "vec_over_planner"), ">=", 4.0, "x"),
-        ("N=200 vec/planner", get(fixed, 200, "vec_over_planner"), ">=", 2.5, "x"),
-        ("N=50 min-time search", get(search, 50, "min_time", "ms"), "<=", 30.0, "ms"),
+    rows = [  # issue 15's figures
+        ("N=50 planner median", get(fixed, 50, "planner_ms"), "<=", 1.5, "ms"),
+        ("N=50 vec/planner", get(fixed, 50, "vec_over_planner"), ">=", 10.0, "x"),
+        ("N=200 planner median", get(fixed, 200, "planner_ms"), "<=", 6.0, "ms"),
+        ("N=200 vec/planner", get(fixed, 200, "vec_over_planner"), ">=", 6.0, "x"),
+        ("N=50 min-time search", get(search, 50, "min_time", "ms"), "<=", 12.0, "ms"),
     ]
     out = []
     for name, value, op, limit, unit in rows:
@@ -359,9 +384,10 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\nFixed tf: end-to-end wall time per call, ms (median)")
     header = (
-        f"{'N':>5} | {'planner':>8} {'(build / solve)':>17} | "
-        f"{'cvxpy-loop':>10} {'loop/pl':>8} | {'cvxpy-vec':>9} {'vec/pl':>7} | "
-        f"{'rel obj diff':>12}"
+        f"{'N':>5} | {'planner':>8} {'(build / solve)':>17} | {'cold':>6} "
+        f"{'qoco':>6} | {'cvxpy-loop':>10} {'loop/pl':>8} | {'cvxpy-vec':>9} "
+        f"{'vec/pl':>7} {'vec/cold':>8} {'vec/qoco':>8} | {'rel obj diff':>12} "
+        f"{'(qoco)':>8}"
     )
     print(header)
     print("-" * len(header))
@@ -371,16 +397,19 @@ def main(argv: list[str] | None = None) -> int:
         fixed[n] = r
         split = f"({r['planner_build_ms']:.2f} / {r['planner_solve_ms']:.2f})"
         print(
-            f"{n:>5} | {r['planner_ms']:>8.2f} {split:>17} | "
-            f"{r['loop_ms']:>10.1f} {r['loop_over_planner']:>7.1f}x | "
-            f"{r['vec_ms']:>9.1f} {r['vec_over_planner']:>6.1f}x | "
-            f"{r['rel_obj_diff_vec']:>12.1e}",
+            f"{n:>5} | {r['planner_ms']:>8.2f} {split:>17} | {r['cold_ms']:>6.2f} "
+            f"{r['qoco_ms']:>6.2f} | {r['loop_ms']:>10.1f} "
+            f"{r['loop_over_planner']:>7.1f}x | {r['vec_ms']:>9.1f} "
+            f"{r['vec_over_planner']:>6.1f}x {r['vec_over_cold']:>7.1f}x "
+            f"{r['vec_over_qoco']:>7.1f}x | {r['rel_obj_diff_vec']:>12.1e} "
+            f"{r['rel_fuel_qoco']:>8.1e}",
             flush=True,
         )
     print(
-        "  planner build/solve: formulation and Clarabel (setup + solve) parts "
-        "from plan.stats; rel obj diff = max |fuel - vec objective| / |vec "
-        "objective|."
+        "  planner build/solve: formulation (a cached structure's data update) "
+        "and Clarabel (update + solve) parts from plan.stats; cold: cache "
+        "emptied before each call; qoco: the qoco backend; rel obj diff = max "
+        "|fuel - vec objective| / |vec objective|."
     )
 
     search: dict[int, dict[str, Any]] = {}

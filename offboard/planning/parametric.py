@@ -83,7 +83,7 @@ def new_workspace(m: Mission, exclude: Iterable[str] = ()) -> Workspace:
 class ProgramCache:
     """Workspaces by mission shape, least recently used dropped first."""
 
-    def __init__(self, capacity: int = 32):
+    def __init__(self, capacity: int = 64):
         self.capacity = capacity
         self._free: OrderedDict[tuple, list[Workspace]] = OrderedDict()
         self._lock = threading.Lock()

@@ -27,6 +27,14 @@ a switch. On the same grid the switches stay put, and from the planned
 state the new plan *is* the old tail (principle of optimality). MIN
 arrival rescales the step by ``min_time_step`` and gives this up.
 
+Solves: every replan goes through `offboard.planning.plan`, so a remaining
+mission of a shape already seen (the same remaining steps, waypoints and
+corridors: two replans switching at the same node, the tries of MIN arrival
+or of a target) reuses the planner's kept structure and Clarabel solver and
+only updates its data (`offboard.planning.parametric`). Interior-point
+solvers take no warm start; the QP backend gets the current plan on the new
+grid as its initial guess (`Replanner._warm_start`).
+
 Clocks: the *mission clock* (t = 0 when the mission segment began); the
 current plan starts at ``plan_t0`` on it. Pure: no I/O.
 """
