@@ -325,11 +325,13 @@ def _fly(path: Path) -> int:
     config = FlyConfig(mission=str(path), connect="udpin:127.0.0.1:0")
     try:
         runner = Runner(config, threading.Event())
-    except (MissionError, ValueError, OSError, ProtocolError):
+    except (MissionError, ValueError, OSError, ProtocolError) as exc:
+        print(f"offboard: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
         runner._plan_mission()  # noqa: SLF001 - the preflight, without a vehicle
     except FlightEnded as end:
+        print(f"outcome: {end.outcome.value} {end.reason}", file=sys.stderr)
         return end.outcome.exit_code
     finally:
         runner.vehicle.close()
@@ -349,9 +351,11 @@ def _swarm(path: Path) -> int:
         m = load_swarm(path).size
         config = SwarmConfig(swarm=str(path), connect=("udpin:127.0.0.1:0",) * m)
         flight = SwarmFlight(config, threading.Event())
-    except (MissionError, ValueError, OSError, ProtocolError):
+    except (MissionError, ValueError, OSError, ProtocolError) as exc:
+        print(f"offboard: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except InfeasibleMission:
+    except InfeasibleMission as exc:
+        print(f"offboard: swarm infeasible: {exc}", file=sys.stderr)
         return EXIT_INFEASIBLE
     flight.close()
     return 0
@@ -395,12 +399,15 @@ def fuzz(
 ) -> collections.Counter:
     """Run ``mutants`` mutants through ``commands``; counts by (command, code).
 
+    ``(command, "slowest_s")`` holds the longest run of each command, s.
+
     ``report(mutant, run, problem)`` gets every run (``problem`` is "" when
     nothing is wrong, `check`).
     """
     rng = random.Random(seed)
     sources = shipped_sources()
     counts: collections.Counter = collections.Counter()
+    slowest: collections.Counter = collections.Counter()
     with tempfile.TemporaryDirectory(prefix="fuzz_missions_") as tmp:
         path = Path(tmp) / "mutant.toml"
         for _ in range(mutants):
@@ -408,11 +415,15 @@ def fuzz(
             mutant = mutate(name, sources[name], rng)
             path.write_text(mutant.text, errors="surrogateescape")
             for command in commands_for(sources[name], commands):
+                t0 = time.perf_counter()
                 run = run_command(command, path)
+                slowest[command] = max(slowest[command], time.perf_counter() - t0)
                 problem = check(run)
                 counts[command, "traceback" if problem else run.code] += 1
                 if report is not None:
                     report(mutant, run, problem)
+    for command, seconds in slowest.items():
+        counts[command, "slowest_s"] = seconds
     return counts
 
 
@@ -455,6 +466,7 @@ def main(argv: list[str] | None = None) -> int:
             f"exit {c}: {row.pop(c)}" for c in sorted(EXIT_CODES) if c in row
         )
         cells += f", tracebacks: {row.get('traceback', 0)}"
+        cells += f"; slowest run {row.get('slowest_s', 0.0):.2f} s"
         print(f"  {command:6s} {cells}")
     return 1 if found else 0
 

@@ -80,6 +80,7 @@ from offboard.mission.file import load_mission, resolve_mission
 from offboard.mission.model import Mission, MissionError
 from offboard.mission.vehicle_check import check_flown_vehicle
 from offboard.planning import InfeasibleMission, Plan, plan
+from offboard.planning.progress import announce_if_slow, mission_line
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import TargetSource
@@ -343,7 +344,8 @@ class Runner:
         )
         self._flown = flown
         try:
-            return plan(flown)
+            with announce_if_slow(mission_line(flown), self.progress):
+                return plan(flown)  # a line on stderr if it takes over 1 s
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
 

@@ -45,7 +45,7 @@ def start_timer(delay_s: float, fire: Callable[[], None]) -> Callable[[], None]:
 def announce_if_slow(
     what: str,
     emit: Emit,
-    after_s: float = SLOW_S,
+    after_s: float | None = None,
     *,
     clock: Callable[[], float] = time.monotonic,
     timer: Timer = start_timer,
@@ -55,13 +55,16 @@ def announce_if_slow(
     Args:
         what: what is being done (`mission_line`, `swarm_line`).
         emit: gets the lines.
-        after_s: the delay, s; at or below 0 the line is said at once.
+        after_s: the delay, s (None: `SLOW_S`, read at the call); at or
+            below 0 the line is said at once.
         clock: seconds, for the time taken.
         timer: starts the delay (`start_timer`).
 
     Yields:
         Nothing; the block runs while the timer waits.
     """
+    if after_s is None:
+        after_s = SLOW_S
     t0 = clock()
     lock = threading.Lock()
     state = {"done": False, "said": False}

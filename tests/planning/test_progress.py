@@ -17,8 +17,11 @@ from fuzz_missions import SHIPPED_DIR
 
 import offboard
 from offboard.cli.main import main
+from offboard.flight.config import FlyConfig
+from offboard.flight.runner import Runner
 from offboard.mission.model import TimeMode
 from offboard.mission.swarm_file import load_swarm
+from offboard.planning import progress
 from offboard.planning.progress import (
     SLOW_S,
     announce_if_slow,
@@ -152,3 +155,22 @@ def test_offboard_plan_prints_the_line_on_stderr():
     )
     assert lines[1].startswith("offboard: planning table_4_2 (N = 50, ")
     assert "done in" in lines[1] and len(lines) == 2
+
+
+def test_offboard_fly_says_it_in_its_preflight(monkeypatch):
+    """``offboard fly``'s preflight plan (with the flight's margins) says it too.
+
+    The mission is read, checked against the vehicle and its link opened as
+    ``offboard fly`` does; then only the preflight plan runs (no vehicle).
+    """
+    monkeypatch.setattr(progress, "SLOW_S", 0.0)
+    lines = []
+    config = FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0")
+    runner = Runner(config, threading.Event(), lines.append)
+    try:
+        flown = runner._plan_mission()
+    finally:
+        runner.vehicle.close()
+    assert lines[0] == ("planning table_4_2 (N = 50, fixed tf = 4 s, 1 waypoint) ...")
+    assert lines[1].startswith("planning table_4_2 (N = 50, ") and "done in" in lines[1]
+    assert flown.status == "optimal"
