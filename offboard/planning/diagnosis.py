@@ -214,10 +214,14 @@ def _explain(
     """The diagnosis of conflicts proven without a solver.
 
     A geometric conflict reads "A conflicts with B"; a physical one names
-    its groups and says why. When one depends on the final time (and the
-    mission's tf is fixed), the minimum feasible tf is reported as the
-    deletion filter's diagnoses do.
+    its groups and says why. When every one depends on the final time (and
+    the mission's tf is fixed), the minimum feasible tf is reported as the
+    deletion filter's diagnoses do; one that holds at every tf (a vehicle
+    that cannot hover, a corridor that excludes the start) leaves no tf to
+    search for, so none is searched (a search would try ever longer tf up
+    to absurd ones), and only those are told.
     """
+    conflicts = [c for c in conflicts if not c.timed] or conflicts
     blocks = tuple(dict.fromkeys(g for c in conflicts for g in c.blocks))
     parts = "; ".join(
         f"{' together with '.join(describe(m, g) for g in c.blocks)}: {c.reason}"
@@ -225,7 +229,7 @@ def _explain(
         else " conflicts with ".join(describe(m, g) for g in c.blocks)
         for c in conflicts
     )
-    timed = any(c.timed for c in conflicts)
+    timed = all(c.timed for c in conflicts)
     at = f" at tf = {m.tf:g} s" if timed else ""
     message = f"mission '{m.name}' is infeasible{at}: {parts}"
     best = None

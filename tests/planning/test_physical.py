@@ -75,6 +75,27 @@ def test_thrust_below_the_weight_cannot_hover(tmp_path):
     assert not _feasible(weak)
 
 
+def test_a_heavy_vehicle_is_told_it_cannot_hover_and_nothing_else(tmp_path):
+    """19 kg on 0.279 N: the one reason that holds at every tf, no tf searched.
+
+    (It also cannot reach its waypoint in time, but no tf helps; found by
+    tools/fuzz_missions.py: it searched ever longer tf and ended in exit 3.)
+    """
+    text = BASE_TEXT.replace("mass = 0.019 ", "mass = 19.0 ")
+    code, out = _plan_text(tmp_path, text)
+    assert code == 1
+    d = out["diagnosis"]
+    assert d["blocks"] == ["thrust_max", "final"] and d["tf_min"] is None
+    assert d["message"].endswith("the vehicle cannot hover, at any final time.")
+    assert "186.4 N" in d["message"] and "waypoint" not in d["message"]
+    m = offboard.load_mission("table_4_2")
+    heavy = dataclasses.replace(m, vehicle=dataclasses.replace(m.vehicle, mass=19.0))
+    assert len(physical_conflicts(heavy)) > 1  # the reach checks fail too
+    with pytest.raises(offboard.InfeasibleMission) as info:
+        offboard.plan(heavy)
+    assert info.value.diagnosis.solves == 0
+
+
 def test_thrust_min_that_lifts_the_vehicle_cannot_descend(tmp_path):
     """thrust_min tilted to 45 deg still lifts more than 0.186 N: exit 1."""
     text = BASE_TEXT.replace("thrust_min = 0.028", "thrust_min = 0.27")
