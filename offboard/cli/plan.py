@@ -76,7 +76,12 @@ def _stderr(line: str) -> None:
 def _override(m: Mission, steps: int | None, tf: str | None) -> Mission:
     """Apply --steps and --tf to a loaded mission."""
     if steps is not None:
-        m = m.with_steps(steps)
+        try:
+            m = m.with_steps(steps)
+        except MissionError as exc:
+            if exc.key != "[time].steps":
+                raise
+            raise MissionError("--steps", steps, exc.expected) from None
     if tf is None:
         return m
     modes = {mode.value: mode for mode in TimeMode if mode is not TimeMode.FIXED}

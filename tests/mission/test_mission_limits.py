@@ -7,7 +7,9 @@ issue's list is here too: 10^7 and 10^12 steps, a deeply nested array, a
 huge file, ``mass = 1e-30``, 2000 identical corridors.
 """
 
+import contextlib
 import copy
+import io
 import json
 import tomllib
 from pathlib import Path
@@ -16,6 +18,7 @@ import numpy as np
 import pytest
 from fuzz_missions import SHIPPED_DIR, dumps, run_command
 
+from offboard.cli.main import main
 from offboard.mission import limits
 from offboard.mission.file import load_mission, mission_from_dict
 from offboard.mission.model import MissionError
@@ -236,3 +239,26 @@ def test_two_thousand_identical_corridors_plan_as_one(tmp_path):
     assert many[1]["fuel"] == pytest.approx(one[1]["fuel"], rel=1e-9)
     np.testing.assert_allclose(many[1]["position"], one[1]["position"], atol=1e-9)
     assert many[1]["iterations"] == one[1]["iterations"]
+
+
+def test_the_command_line_overrides_are_limited_too(tmp_path):
+    """``--steps`` and ``--tf`` are refused as the file's keys are, named as flags."""
+    path = tmp_path / "m.toml"
+    path.write_text(BASE_TEXT)
+    for flags, parts in (
+        (["--steps", "1000000000000"], ("--steps = 1000000000000", "[2, 5000]")),
+        (["--steps", "1"], ("--steps = 1", "an int >= 2")),
+        (["--tf", "1e300"], ("--tf = 1e+300", "<= 100000 s")),
+        (["--tf", "nan"], ("[time].tf = nan", "a time > 0 s")),
+    ):
+        run = _in_process(["plan", str(path), "--json", *flags])
+        assert run[0] == 2, (flags, run)
+        message = json.loads(run[1])["diagnosis"]["message"]
+        assert all(p in message for p in parts), (parts, message)
+
+
+def _in_process(argv: list[str]) -> tuple[int, str]:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+        code = main(argv)
+    return code, out.getvalue()
