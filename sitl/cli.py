@@ -7,6 +7,7 @@
          [--no-mocap] [--estimate-noise M] [--estimate-latency S]
                                                (sitl.physics.estimate)
          [--crtp udp:HOST:PORT]   (CRTP too, sitl.crtp; --link none: CRTP only)
+         [--ideal | --realistic | --realism EFFECT,...]  (sitl.physics.realism)
 
 It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
 socket and the tlog) and logs one line per state change to stderr.
@@ -33,6 +34,7 @@ from sitl.fleet import Fleet, FleetConfig
 from sitl.fleet_cli import add_fleet_arguments, fleet_config_from_args
 from sitl.physics.estimate import add_estimate_arguments, estimate_from_args
 from sitl.physics.mocap import MocapConfig
+from sitl.physics.realism import add_realism_arguments, realism_from_args
 from sitl.physics.wind import add_wind_arguments, wind_from_args
 from sitl.profile import ProfileError, profile_names
 from sitl.px4.server import ServerConfig
@@ -98,6 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_fleet_arguments(p)
     add_wind_arguments(p)
     add_estimate_arguments(p)
+    add_realism_arguments(p)
     return p  # fmt: skip
 
 
@@ -130,6 +133,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         wind=wind_from_args(a),
         estimate=estimate_from_args(a),
         crtp=a.crtp,
+        realism=realism_from_args(a),
     )
 
 

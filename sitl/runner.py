@@ -24,7 +24,7 @@ from __future__ import annotations
 import select
 import sys
 import threading
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from protocol.codec import Codec
@@ -39,8 +39,9 @@ from sitl.link.impaired_link import ImpairedLink
 from sitl.link.impairment import ImpairmentConfig
 from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
+from sitl.physics.realism import Realism
 from sitl.physics.wind import WindModel
-from sitl.profile import load_profile
+from sitl.profile import Profile, load_profile
 from sitl.px4.rejections import REASONS, RejectionLog, summary
 from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
 from sitl.vehicle import Vehicle
@@ -72,6 +73,25 @@ class SitlConfig:
     """The vehicle's own estimate's noise and latency (`sitl.physics.estimate`)."""
     crtp: str | None = None
     """``udp:HOST:PORT``: serve CRTP there too (`sitl.crtp`); None: MAVLink only."""
+    realism: Realism = field(default_factory=Realism)
+    """The realism effects on (`sitl.physics.realism`); all off: the ideal vehicle."""
+
+
+def with_lab_latency(config: SitlConfig, profile: Profile) -> SitlConfig:
+    """``config`` with the profile's lab latencies where it asks for none.
+
+    The realism effect ``latency``: a motion-capture latency of 0 becomes the
+    lab's, and so does a link latency of 0 (both ways); others are kept.
+    """
+    if not config.realism.latency:
+        return config
+    lab = profile.realism.lab
+    mocap, link = config.mocap, config.link_impairment
+    if mocap.latency_s == 0.0:
+        mocap = replace(mocap, latency_s=lab.mocap_latency_s)
+    if link.latency_s == 0.0:
+        link = replace(link, latency_s=lab.link_latency_s)
+    return replace(config, mocap=mocap, link_impairment=link)
 
 
 def _log(t: float, text: str) -> None:
@@ -82,12 +102,14 @@ class Sitl:
     """One emulated vehicle on one UDP link."""
 
     def __init__(self, config: SitlConfig):
-        self.config = config
+        profile = load_profile(config.profile)
+        self.config = config = with_lab_latency(config, profile)
         self.vehicle = Vehicle(
-            load_profile(config.profile),
+            profile,
             config.start_world,
             seed=config.seed,
             attitude_noise_rad=config.attitude_noise_rad,
+            realism=config.realism,
         )
         v = self.vehicle
         self.estimate = StateEstimate(config.estimate, seed=config.seed)
@@ -188,9 +210,10 @@ class Sitl:
 
     def run(self, stop: threading.Event | None = None) -> None:
         """Run until ``stop`` is set or ``duration_s`` of vehicle time has passed."""
-        crtp = f" and CRTP {self.config.crtp}" if self.config.crtp else ""
-        _log(0.0, f"{self.vehicle.profile.name} on {self.config.link}{crtp}"
-                  f" at {self.config.speed:g}x")  # fmt: skip
+        c = self.config
+        crtp = f" and CRTP {c.crtp}" if c.crtp else ""
+        _log(0.0, f"{self.vehicle.profile.name} on {c.link}{crtp}"
+                  f" at {c.speed:g}x, {c.realism.label}")  # fmt: skip
         try:
             while (
                 not (stop and stop.is_set()) and self.vehicle.t < self.config.duration_s

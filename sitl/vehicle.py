@@ -349,6 +349,15 @@ class Vehicle:
         """The current drawn, A; None without the ``battery`` effect."""
         return None if self._battery is None else self._battery.current_a
 
+    def battery_telemetry(self) -> dict[str, float]:
+        """The battery fields of `sitl.px4.telemetry.Snapshot` ({} without a model)."""
+        b = self._battery
+        if b is None:
+            return {}
+        consumed = (b.params.initial_soc - b.soc) * 3.6 * b.params.capacity_mah
+        return {"battery_v": b.voltage_v, "battery_current_a": b.current_a,
+                "battery_remaining": b.soc, "battery_consumed_c": consumed}  # fmt: skip
+
     @property
     def motors_enabled(self) -> bool:
         """Whether the emulator lets the motors run (`set_motors_enabled`)."""

@@ -11,8 +11,9 @@
   `EstimateSource`); ``stateEstimate.roll/.pitch/.yaw`` as ``stabilizer``;
 - ``gyro.x/.y/.z``: deg/s, body FLU: the low-passed gyro the controller sees;
 - ``acc.x/.y/.z``: g, body FLU (+1 on z at rest): the ideal accelerometer;
-- ``pm.vbat``: V, the constant cell of ``sitl.px4.telemetry`` (no battery
-  model); ``pm.vbatMV`` uint16 mV; ``pm.state`` int8, 0 (on battery);
+- ``pm.vbat``: V, the modelled cell (realism ``battery``), else the constant
+  cell of ``sitl.px4.telemetry``; ``pm.vbatMV`` uint16 mV; ``pm.state`` int8,
+  0 (on battery);
 - ``motor.m1`` ... ``.m4``: the motor commands, counts, uint16 (the
   emulator's choice of type);
 - ``kalman.varPX/.varPY/.varPZ``: m², a constant (the estimate does not
@@ -96,6 +97,11 @@ def _acc(k: int) -> Callable[[LogInputs], float]:
     return lambda i: float(i.vehicle.specific_force_body_g[k])
 
 
+def _vbat(i: LogInputs) -> float:
+    v = i.vehicle.battery_voltage_v
+    return BATTERY_CELL_V if v is None else v
+
+
 def _motor(k: int) -> Callable[[LogInputs], float]:
     return lambda i: float(i.vehicle.motor_commands[k])
 
@@ -117,8 +123,8 @@ def log_variables() -> tuple[LogVariable, ...]:
     out += [LogVariable("gyro", a, f, _gyro(k)) for k, a in enumerate(axes)]
     out += [LogVariable("acc", a, f, _acc(k)) for k, a in enumerate(axes)]
     out += [
-        LogVariable("pm", "vbat", f, lambda i: BATTERY_CELL_V),
-        LogVariable("pm", "vbatMV", LOG_UINT16, lambda i: BATTERY_CELL_V * 1000.0),
+        LogVariable("pm", "vbat", f, _vbat),
+        LogVariable("pm", "vbatMV", LOG_UINT16, lambda i: _vbat(i) * 1000.0),
         LogVariable("pm", "state", LOG_INT8, lambda i: 0.0),
     ]
     out += [LogVariable("motor", f"m{k + 1}", LOG_UINT16, _motor(k)) for k in range(4)]

@@ -417,6 +417,7 @@ class VehicleServer:
             t=now, position_world=v.position_world, velocity_world=v.velocity_world,
             q_world_flu=v.q_world_body, omega_flu=v.omega_body, landed=v.landed,
             armed=self.sm.armed, mode=self.sm.mode, failsafe=bool(self.sm.failsafe),
+            **v.battery_telemetry(),
         )  # fmt: skip
 
     def _one_message(self, msg_id: int, now: float) -> Outgoing | None:
@@ -441,7 +442,7 @@ class VehicleServer:
         if name == "SYS_STATUS":
             return telemetry.sys_status(s, armable=self._armable())
         if name == "BATTERY_STATUS":
-            return telemetry.battery_status()
+            return telemetry.battery_status(s)
         if name == "HOME_POSITION":
             return telemetry.home_position(self._home)
         if name == "LOCAL_POSITION_NED" and self.estimate is not None:

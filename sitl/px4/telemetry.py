@@ -52,7 +52,7 @@ SENSORS = int(
 PREARM_CHECK = int(MavSysStatusSensor.PREARM_CHECK)
 GEOFENCE = int(MavSysStatusSensor.GEOFENCE)
 BATTERY_CELL_V = 3.9
-"""The battery is not modelled: a 1S cell at a constant 3.9 V."""
+"""Without the ``battery`` realism effect: a 1S cell at a constant 3.9 V."""
 
 DEFAULT_INTERVALS_S: dict[str, float] = {
     "HEARTBEAT": 1.0,
@@ -95,6 +95,14 @@ class Snapshot:
     armed: bool
     mode: Mode
     failsafe: bool
+    battery_v: float = BATTERY_CELL_V
+    """Cell voltage, V (`sitl.physics.battery`, else the constant)."""
+    battery_current_a: float = math.nan
+    """Current drawn, A (NaN: not modelled)."""
+    battery_remaining: float = 1.0
+    """State of charge, 0 ... 1."""
+    battery_consumed_c: float = math.nan
+    """Charge drawn since boot, C (NaN: not modelled)."""
 
 
 def ms(t: float) -> int:
@@ -179,15 +187,19 @@ def sys_status(s: Snapshot, armable: bool) -> SysStatus:
         onboard_control_sensors_present=SENSORS | PREARM_CHECK | GEOFENCE,
         onboard_control_sensors_enabled=SENSORS | PREARM_CHECK | GEOFENCE,
         onboard_control_sensors_health=health,
-        voltage_battery_v=BATTERY_CELL_V,
-        battery_remaining_percent=100.0,
+        voltage_battery_v=s.battery_v,
+        current_battery_a=s.battery_current_a,
+        battery_remaining_percent=100.0 * s.battery_remaining,
     )
 
 
-def battery_status() -> BatteryStatus:
-    """One 1S cell at a constant voltage (no battery model)."""
+def battery_status(s: Snapshot) -> BatteryStatus:
+    """One 1S cell: the modelled one (realism ``battery``) or a constant 3.9 V."""
     return BatteryStatus(
-        voltages_v=(BATTERY_CELL_V,) + (math.nan,) * 9, battery_remaining_percent=100.0
+        voltages_v=(s.battery_v,) + (math.nan,) * 9,
+        current_battery_a=s.battery_current_a,
+        current_consumed_c=s.battery_consumed_c,
+        battery_remaining_percent=100.0 * s.battery_remaining,
     )
 
 
