@@ -332,7 +332,12 @@ def check_tf_limit(tf: float, key: str = "[time].tf") -> None:
     ``reference_tf``, ``offboard plan --tf``), not on every `Mission`: a
     minimum-time search may try up to 100 times the mission's tf.
     """
-    _check(tf <= limits.MAX_TF_S, key, tf, f"a time <= {limits.MAX_TF_S:g} s {_LIMITS}")
+    _check(  # NaN and tf <= 0 are `validate`'s: "a time > 0 s"
+        not tf > limits.MAX_TF_S,
+        key,
+        tf,
+        f"a time <= {limits.MAX_TF_S:g} s {_LIMITS}",
+    )
 
 
 def _distinct_waypoints(m: Mission) -> int:

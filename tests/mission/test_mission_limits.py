@@ -248,8 +248,9 @@ def test_the_command_line_overrides_are_limited_too(tmp_path):
     for flags, parts in (
         (["--steps", "1000000000000"], ("--steps = 1000000000000", "[2, 5000]")),
         (["--steps", "1"], ("--steps = 1", "an int >= 2")),
-        (["--tf", "1e300"], ("--tf = 1e+300", "<= 100000 s")),
+        (["--tf", "1e300"], ("--tf = 1e+300", "a time <= 100000 s")),
         (["--tf", "nan"], ("[time].tf = nan", "a time > 0 s")),
+        (["--tf", "-1"], ("[time].tf = -1.0", "a time > 0 s")),
     ):
         run = _in_process(["plan", str(path), "--json", *flags])
         assert run[0] == 2, (flags, run)
