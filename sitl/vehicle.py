@@ -217,7 +217,7 @@ class Vehicle:
             tuple(omega_body),
         )
         if motor_thrusts_n is not None:
-            self._body.thrusts[:] = [float(f) for f in motor_thrusts_n]
+            self._body.set_thrusts(tuple(motor_thrusts_n))
 
     # -- the firmware ---------------------------------------------------------
 

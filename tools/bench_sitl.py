@@ -10,6 +10,9 @@ wall second, on one core (the loop is single-threaded).
 
 For comparison the same process also times the vehicle core alone
 (`Vehicle.step`, no MAVLink): the ratio says what the MAVLink side costs.
+Each profile runs twice: ideal (no realism effect) and realistic (every
+effect of `sitl.physics.realism` on); the last column is the realistic
+emulator's speed over the ideal one's, same process.
 Medians over ``--repeats`` runs of ``--seconds`` vehicle seconds each.
 
     python tools/bench_sitl.py [--seconds 10] [--repeats 5]
@@ -25,6 +28,7 @@ import time
 
 from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.thrust_map import hover_command
+from sitl.physics.realism import Realism
 from sitl.profile import load_profile, profile_names
 from sitl.runner import Sitl, SitlConfig
 from sitl.vehicle import Vehicle
@@ -41,7 +45,7 @@ def _drain(sink: socket.socket) -> int:
         count += 1
 
 
-def full_sitl(profile: str, seconds: float) -> tuple[float, int]:
+def full_sitl(profile: str, seconds: float, realism: Realism) -> tuple[float, int]:
     """Real-time factor of the whole emulator, and messages received."""
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # drains, never decodes
     sink.bind(("127.0.0.1", 0))
@@ -49,7 +53,7 @@ def full_sitl(profile: str, seconds: float) -> tuple[float, int]:
     port = sink.getsockname()[1]
     config = SitlConfig(
         profile=profile, link=f"udpout:127.0.0.1:{port}", speed=1e6,
-        start_world=(0.0, 0.0, 1.0), duration_s=seconds,
+        start_world=(0.0, 0.0, 1.0), duration_s=seconds, realism=realism,
     )  # fmt: skip
     sitl = Sitl(config)
     sitl.server.sm.request_arm(0.0, landed=True, blocked="", force=True)
@@ -66,10 +70,10 @@ def full_sitl(profile: str, seconds: float) -> tuple[float, int]:
     return sitl.vehicle.t / wall, received
 
 
-def core_only(profile: str, seconds: float) -> float:
+def core_only(profile: str, seconds: float, realism: Realism) -> float:
     """Real-time factor of `Vehicle.step` alone at hover thrust."""
     p = load_profile(profile)
-    v = Vehicle(p, (0.0, 0.0, 1.0))
+    v = Vehicle(p, (0.0, 0.0, 1.0), realism=realism)
     u = int(round(hover_command(p)))
     v.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, 0))
     t0 = time.perf_counter()
@@ -88,18 +92,23 @@ def main() -> None:
     machine = platform.processor() or platform.machine()
     print(f"{machine}, python {platform.python_version()}; "
           f"{args.repeats} x {args.seconds:g} vehicle s")  # fmt: skip
-    print(f"{'profile':10s} {'full (x real time)':>20s} {'core only':>12s} "
-          f"{'core/full':>10s} {'msgs/vehicle s':>15s}")  # fmt: skip
+    print(f"{'profile':10s} {'realism':10s} {'full (x real time)':>20s} "
+          f"{'core only':>12s} {'core/full':>10s} {'msgs/vehicle s':>15s} "
+          f"{'full vs ideal':>14s}")  # fmt: skip
     for name in profile_names():
-        full, core, msgs = [], [], []
-        for _ in range(args.repeats):
-            factor, received = full_sitl(name, args.seconds)
-            full.append(factor)
-            msgs.append(received / args.seconds)
-            core.append(core_only(name, args.seconds))
-        f, c = statistics.median(full), statistics.median(core)
-        print(f"{name:10s} {f:20.1f} {c:12.1f} {c / f:10.2f} "
-              f"{statistics.median(msgs):15.0f}")  # fmt: skip
+        ideal_full = None
+        for realism in (Realism.ideal(), Realism.realistic()):
+            full, core, msgs = [], [], []
+            for _ in range(args.repeats):
+                factor, received = full_sitl(name, args.seconds, realism)
+                full.append(factor)
+                msgs.append(received / args.seconds)
+                core.append(core_only(name, args.seconds, realism))
+            f, c = statistics.median(full), statistics.median(core)
+            ideal_full = ideal_full or f
+            label, ratio = realism.label, f / ideal_full
+            print(f"{name:10s} {label:10s} {f:20.1f} {c:12.1f} {c / f:10.2f} "
+                  f"{statistics.median(msgs):15.0f} {ratio:14.2f}")  # fmt: skip
     print("target: full >= 20x real time on one core")
 
 

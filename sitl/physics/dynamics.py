@@ -135,6 +135,12 @@ class RigidBody:
         self.ground_r, self.ground_h = ground_effect or (0.0, 0.0)
         self.rotor_drag = rotor_drag_kg_per_rad
 
+    def set_thrusts(self, thrusts_n: tuple[float, ...]) -> None:
+        """Set the four motors' current (lagged) thrusts, N, and their rotor speeds."""
+        self.thrusts[:] = [max(float(f), 0.0) for f in thrusts_n]
+        if self.kf > 0.0:
+            self.omegas = [math.sqrt(f / self.kf) for f in self.thrusts]
+
     def ground_effect_gain(self) -> float:
         """Cheeseman-Bennett thrust gain at the current height (1: none)."""
         r = self.ground_r
@@ -250,18 +256,27 @@ class RigidBody:
     ) -> tuple[float, float, float, float]:
         """Lag each rotor's speed toward sqrt(F_cmd / kf); the thrusts kf w^2."""
         k, kf, om, th = self.alpha, self.kf, self.omegas, self.thrusts
-        for i, f in enumerate((f1, f2, f3, f4)):
-            w = om[i]
-            w += k * (math.sqrt(f / kf if f > 0.0 else 0.0) - w)
-            om[i] = w
-            th[i] = kf * w * w
-        return th[0], th[1], th[2], th[3]
+        sqrt = math.sqrt
+        w1 = om[0] = om[0] + k * ((sqrt(f1 / kf) if f1 > 0.0 else 0.0) - om[0])
+        w2 = om[1] = om[1] + k * ((sqrt(f2 / kf) if f2 > 0.0 else 0.0) - om[1])
+        w3 = om[2] = om[2] + k * ((sqrt(f3 / kf) if f3 > 0.0 else 0.0) - om[2])
+        w4 = om[3] = om[3] + k * ((sqrt(f4 / kf) if f4 > 0.0 else 0.0) - om[3])
+        t1 = th[0] = kf * w1 * w1
+        t2 = th[1] = kf * w2 * w2
+        t3 = th[2] = kf * w3 * w3
+        t4 = th[3] = kf * w4 * w4
+        return t1, t2, t3, t4
 
     def _rotor_drag_world(self) -> tuple[float, float, float]:
         """FÖRSTER's rotor drag -K (sum w_i) v_body, turned into the world, N."""
         kx, ky, kz = self.rotor_drag
-        kf = self.kf
-        spin = sum(math.sqrt(f / kf) for f in self.thrusts if f > 0.0)
+        if self.speed_lag:
+            o = self.omegas
+            spin = o[0] + o[1] + o[2] + o[3]
+        else:
+            kf, th, sqrt = self.kf, self.thrusts, math.sqrt
+            spin = sqrt(th[0] / kf) + sqrt(th[1] / kf) + sqrt(th[2] / kf)
+            spin += sqrt(th[3] / kf)
         w, x, y, z = self.qw, self.qx, self.qy, self.qz
         r00 = 1.0 - 2.0 * (y * y + z * z)
         r01 = 2.0 * (x * y - w * z)
