@@ -79,7 +79,7 @@ from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission, resolve_mission
 from offboard.mission.model import Mission, MissionError
 from offboard.mission.vehicle_check import check_flown_vehicle
-from offboard.planning import InfeasibleMission, Plan, plan
+from offboard.planning import InfeasibleMission, Plan, SolverFailed, plan
 from offboard.planning.progress import announce_if_slow, mission_line
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
@@ -133,6 +133,11 @@ class Runner:
         self.vehicle_model: VehicleModel | None = None
         """Its model (None until read from a ``px4`` vehicle)."""
         self._guidance: Guidance | None = None
+        if member is None:  # the flight's margins fit (else bad input, now)
+            try:
+                self._with_margins()
+            except MissionError as exc:
+                raise exc.with_source(self._mission_source()) from None
         if self.vehicle_name != PX4:
             self._use_vehicle(load_vehicle(resolve_vehicle(self.vehicle_name, _OR_PX4)))
         self.rejections = Rejections(self.progress)
@@ -338,16 +343,22 @@ class Runner:
     def _plan_mission(self) -> Plan:
         if self.member is not None:
             return self.member.mission_plan
-        c = self.config
-        flown = with_margins(
-            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max
-        )
+        flown = self._with_margins()
         self._flown = flown
         try:
             with announce_if_slow(mission_line(flown), self.progress):
                 return plan(flown)  # a line on stderr if it takes over 1 s
         except InfeasibleMission as exc:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+        except SolverFailed as exc:  # numerical trouble: no plan to fly
+            raise FlightEnded(Outcome.PREFLIGHT_FAILED, str(exc)) from None
+
+    def _with_margins(self) -> Mission:
+        """The mission as flown: the flight's thrust, tilt and jerk margins."""
+        c = self.config
+        return with_margins(
+            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max
+        )
 
     def _limited(self) -> Mission:
         """The mission with the flight's jerk limit: for take-off and landing."""

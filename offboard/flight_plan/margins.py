@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from offboard.mission.model import Mission
+from offboard.mission.model import Mission, MissionError
 
 
 def with_margins(
@@ -29,8 +29,18 @@ def with_margins(
     lower) keeps the thrust vector turning no faster than the onboard
     attitude loop follows. The plan stays lossless-convex and feasible for
     the vehicle.
+
+    Raises:
+        MissionError: the tilt limit is not above ``tilt_margin``.
     """
     v = with_jerk_limit(mission, jerk_max).vehicle
+    if v.tilt_max <= tilt_margin:
+        raise MissionError(
+            "[vehicle].tilt_max_deg",
+            round(math.degrees(v.tilt_max), 9),
+            f"more than the flight's tilt margin, {math.degrees(tilt_margin):g} deg "
+            "(a flight plans with it kept back for the tracking)",
+        )
     span = v.thrust_max - v.thrust_min
     tight = dataclasses.replace(
         v,

@@ -57,7 +57,7 @@ def _run_all(source: str, text: str) -> list[tuple[str, int | None]]:
 
 
 @settings(
-    max_examples=16,
+    max_examples=40,
     deadline=None,
     derandomize=True,
     database=None,
@@ -76,3 +76,21 @@ def test_every_mutation_writes_toml_the_commands_read():
         assert all(code == 0 for _, code in _run_all(source, text))
     assert set(MUTATIONS) == {"replace", "delete", "unknown_key", "wrap", "unwrap",
                               "copies", "scale"}  # fmt: skip
+
+
+def test_a_tilt_limit_within_the_flight_margin_is_bad_input_for_fly():
+    """A 5 deg tilt limit: bad input for ``offboard fly``, before its link.
+
+    Found by the test above: the flight took its 5 deg tilt margin off the
+    limit and ended in a traceback after connecting to the vehicle.
+    """
+    text = SOURCES["table_4_2"].replace("tilt_max_deg = 45.0", "tilt_max_deg = 5.0")
+    ended = dict(_run_all("table_4_2", text))
+    assert ended == {"plan": 1, "fly": 2}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "m.toml"
+        path.write_text(text)
+        run = run_command("fly", path)
+    assert "[vehicle].tilt_max_deg = 5.0: expected more than the flight's tilt " in (
+        run.stderr
+    )
