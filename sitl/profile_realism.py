@@ -114,6 +114,38 @@ class LabLatency:
 
 
 @dataclass(frozen=True)
+class ImuParams:
+    """The IMU's noise and residual bias (effect ``estimator``).
+
+    Attributes:
+        gyro_noise_deg_s_rt_hz: gyro white-noise density, (deg/s)/sqrt(Hz).
+        gyro_bias_deg_s: residual gyro bias bound per axis, deg/s.
+        acc_noise_g_rt_hz: accelerometer noise density, g/sqrt(Hz).
+        acc_bias_g: residual accelerometer bias bound per axis, g.
+    """
+
+    gyro_noise_deg_s_rt_hz: float
+    gyro_bias_deg_s: float
+    acc_noise_g_rt_hz: float
+    acc_bias_g: float
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """The onboard attitude estimator (Mahony; effect ``estimator``).
+
+    Attributes:
+        rate_hz: update rate, Hz (a divisor of the main loop rate).
+        two_kp: twice the proportional gain.
+        two_ki: twice the integral gain.
+    """
+
+    rate_hz: int
+    two_kp: float
+    two_ki: float
+
+
+@dataclass(frozen=True)
 class RealismParams:
     """Every effect's parameters; ``compensation`` is None without it (FW-2014)."""
 
@@ -122,11 +154,14 @@ class RealismParams:
     compensation: ThrustCompensation | None
     aero: AeroParams
     lab: LabLatency
+    imu: ImuParams
+    estimator: EstimatorParams
 
 
 def realism_params(t: TableReader) -> RealismParams:
     """Read the ``[realism]`` table (errors name file, key, value, expectation)."""
-    t.allow("firmware", "battery", "thrust_compensation", "aero", "lab")
+    t.allow("firmware", "battery", "thrust_compensation", "aero", "lab", "imu",
+            "estimator")  # fmt: skip
     comp = None
     if "thrust_compensation" in t:
         comp = _compensation(t.table("thrust_compensation"))
@@ -136,6 +171,8 @@ def realism_params(t: TableReader) -> RealismParams:
         compensation=comp,
         aero=_aero(t.table("aero")),
         lab=_lab(t.table("lab")),
+        imu=_imu(t.table("imu")),
+        estimator=_estimator(t.table("estimator")),
     )
 
 
@@ -205,4 +242,24 @@ def _lab(t: TableReader) -> LabLatency:
     return LabLatency(
         mocap_latency_s=t.number("mocap_latency_s", low=0.0, high=1.0),
         link_latency_s=t.number("link_latency_s", low=0.0, high=1.0),
+    )
+
+
+def _imu(t: TableReader) -> ImuParams:
+    t.allow("gyro_noise_deg_s_rt_hz", "gyro_bias_deg_s", "acc_noise_g_rt_hz",
+            "acc_bias_g")  # fmt: skip
+    return ImuParams(
+        gyro_noise_deg_s_rt_hz=t.number("gyro_noise_deg_s_rt_hz", low=0.0, high=1.0),
+        gyro_bias_deg_s=t.number("gyro_bias_deg_s", low=0.0, high=10.0),
+        acc_noise_g_rt_hz=t.number("acc_noise_g_rt_hz", low=0.0, high=0.1),
+        acc_bias_g=t.number("acc_bias_g", low=0.0, high=0.5),
+    )
+
+
+def _estimator(t: TableReader) -> EstimatorParams:
+    t.allow("rate_hz", "two_kp", "two_ki")
+    return EstimatorParams(
+        rate_hz=t.integer("rate_hz", low=1, high=1000),
+        two_kp=t.number("two_kp", low=0.0, high=100.0),
+        two_ki=t.number("two_ki", low=0.0, high=100.0),
     )

@@ -21,8 +21,13 @@ idealised vehicle) adds the profile's ``[realism.*]`` effects: the
 firmware's tick semantics (``firmware``), the battery-compensated thrust
 (``thrust``), a LiPo that sags and drains (``battery``: it is read at the
 start of each stabilizer tick, the firmware low-passes it for the
-compensation, the motors see it), and the rotor effects of
-`sitl.physics.dynamics` (``drag``, ``rotor-lag``, ``ground-effect``).
+compensation, the motors see it), the rotor effects of
+`sitl.physics.dynamics` (``drag``, ``rotor-lag``, ``ground-effect``) and an
+onboard attitude estimator (``estimator``: `sitl.physics.imu` samples the
+gyro and accelerometer with noise and bias at the main-loop rate, the gyro
+goes through the low-pass to the controller, and
+`sitl.firmware.attitude_estimator` fuses both; the controller and the
+attitude telemetry read its estimate).
 
 ``set_motors_enabled(False)`` is the emulator's "disarmed": motor commands
 are forced to 0 after the mixer, whatever the setpoints (the firmware does
@@ -37,6 +42,7 @@ import random
 from collections.abc import Sequence
 
 from sitl.firmware.attitude_controller import AttitudeController
+from sitl.firmware.attitude_estimator import MahonyEstimator
 from sitl.firmware.battery_compensation import CompensatedThrust, UncompensatedThrust
 from sitl.firmware.commander import Commander, CommanderState, LegacySetpoint
 from sitl.firmware.mixer import mix_plus_2014, mix_x_legacy, motor_layout
@@ -44,6 +50,7 @@ from sitl.firmware.pid import LowPass2
 from sitl.firmware.thrust_map import thrust_function
 from sitl.physics.battery import Battery
 from sitl.physics.dynamics import RigidBody
+from sitl.physics.imu import Imu
 from sitl.physics.realism import Realism
 from sitl.profile import Profile
 
@@ -117,6 +124,7 @@ class Vehicle:
         self._last_setpoint: LegacySetpoint | None = None
         self.rng = random.Random(seed)
         self._attitude_noise_deg = attitude_noise_rad * _DEG
+        self._setup_estimator(realism)
 
     def _setup_power(self, realism: Realism) -> None:
         """The supply (battery or constant) and the command -> thrust path."""
@@ -136,6 +144,19 @@ class Vehicle:
             self._power = self._compensation
         elif realism.battery:
             self._power = UncompensatedThrust(self._thrust_n, bat.map_reference_v)
+
+    def _setup_estimator(self, realism: Realism) -> None:
+        self._imu = self._estimator = None
+        if not realism.estimator:
+            return
+        p = self.profile
+        main = p.rates.main_hz
+        self._imu = Imu(p.realism.imu, main, self.rng)
+        est = p.realism.estimator
+        self._estimator_div = max(1, round(main / est.rate_hz))
+        self._estimator = MahonyEstimator(
+            est.two_kp, est.two_ki, main / self._estimator_div, self.q_world_body
+        )
 
     def _setup_aero(self, realism: Realism) -> None:
         aero = self.profile.realism.aero
@@ -232,11 +253,16 @@ class Vehicle:
         body = self._body
         lpf = self._gyro_lpf
         gx, gy, gz = body.wx * _DEG, body.wy * _DEG, body.wz * _DEG
+        if self._imu is not None:
+            gx, gy, gz = self._imu.gyro((gx, gy, gz))
         if lpf is not None:
             gx = lpf[0].update(gx)
             gy = lpf[1].update(gy)
             gz = lpf[2].update(gz)
         gyro = self._gyro = (gx, gy, gz)
+        if self._estimator is not None and step % self._estimator_div == 0:
+            acc = self._imu.accelerometer(self._accel())
+            self._estimator.update((gx / _DEG, gy / _DEG, gz / _DEG), acc)
         cmd = self._commander
         cmd.update(step, self._tick, self._motors, self._accel)
         thrust = cmd.thrust
@@ -264,10 +290,14 @@ class Vehicle:
     def attitude_estimate_deg(self) -> tuple[float, float, float]:
         """The estimator's roll, legacy pitch (nose up > 0), yaw, deg.
 
-        Ideal, plus white noise of ``attitude_noise_rad`` when configured.
+        Ideal, or the onboard estimator's (realism ``estimator``), plus white
+        noise of ``attitude_noise_rad`` when configured.
         """
-        roll, pitch, yaw = self.euler_world()
-        out = (roll * _DEG, -pitch * _DEG, yaw * _DEG)
+        if self._estimator is not None:
+            out = self._estimator.euler_deg()
+        else:
+            roll, pitch, yaw = self.euler_world()
+            out = (roll * _DEG, -pitch * _DEG, yaw * _DEG)
         sigma = self._attitude_noise_deg
         if sigma > 0.0:
             gauss = self.rng.gauss
@@ -305,6 +335,17 @@ class Vehicle:
         """Attitude [w, x, y, z], rotating body FLU vectors into the world."""
         b = self._body
         return (b.qw, b.qx, b.qy, b.qz)
+
+    @property
+    def q_world_body_reported(self) -> tuple[float, float, float, float]:
+        """The attitude the vehicle reports: its estimator's, else the truth."""
+        e = self._estimator
+        return self.q_world_body if e is None else e.q_world_body
+
+    @property
+    def omega_body_reported(self) -> tuple[float, float, float]:
+        """The body rate reported, FLU, rad/s: the filtered gyro, or the truth."""
+        return self.omega_body if self._estimator is None else self.gyro_body_filtered
 
     @property
     def omega_body(self) -> tuple[float, float, float]:

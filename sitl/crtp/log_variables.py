@@ -3,8 +3,9 @@
 (crtp.md §5, §10; crazyflie.md §1.) Floats are type 7 unless said:
 
 - ``stabilizer.roll/.pitch/.yaw``, deg: roll > 0 right side down, **pitch
-  legacy, > 0 nose up**, yaw > 0 counter-clockwise; the true attitude (the
-  emulator's attitude estimate is ideal; its optional noise is not logged);
+  legacy, > 0 nose up**, yaw > 0 counter-clockwise; the attitude the vehicle
+  reports: the onboard estimator's (realism ``estimator``), else the truth
+  (the optional ``--attitude-noise`` is not logged);
 - ``stabilizer.thrust``: ``control.thrust``, counts (0 ... 65535);
 - ``stateEstimate.x/.y/.z``, ``.vx/.vy/.vz``: m, m/s, world (z up): the
   vehicle's own estimate, the one ``LOCAL_POSITION_NED`` reports (an
@@ -72,8 +73,11 @@ class LogVariable:
 
 
 def legacy_euler_deg(vehicle: Vehicle) -> tuple[float, float, float]:
-    """Roll, legacy pitch (> 0 nose up), yaw (CCW > 0) of the vehicle, deg."""
-    roll, pitch, yaw = vehicle.euler_world()
+    """Roll, legacy pitch (> 0 nose up), yaw (CCW > 0) the vehicle reports, deg."""
+    w, x, y, z = vehicle.q_world_body_reported
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
     return math.degrees(roll), -math.degrees(pitch), math.degrees(yaw)
 
 

@@ -23,6 +23,9 @@ effect             what it adds
 ``ground-effect``  Cheeseman-Bennett: T / T_inf = 1 / (1 - (R / 4 z)^2)
 ``latency``        a real lab's motion-capture and radio latency, where none
                    is asked for
+``estimator``      an onboard attitude estimator (Mahony) fed by a noisy,
+                   biased IMU: the controller and the attitude telemetry see
+                   the estimate, not the truth
 =================  ==========================================================
 
 ``sitl --ideal`` (the default for now) turns them all off: the vehicle of
@@ -46,6 +49,7 @@ EFFECTS = (
     "rotor-lag",
     "ground-effect",
     "latency",
+    "estimator",
 )
 """Effect names, as on the command line."""
 
@@ -64,6 +68,7 @@ class Realism:
     rotor_lag: bool = False
     ground_effect: bool = False
     latency: bool = False
+    estimator: bool = False
 
     @classmethod
     def ideal(cls) -> Realism:

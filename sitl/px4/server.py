@@ -415,7 +415,8 @@ class VehicleServer:
         v = self.vehicle
         return telemetry.Snapshot(
             t=now, position_world=v.position_world, velocity_world=v.velocity_world,
-            q_world_flu=v.q_world_body, omega_flu=v.omega_body, landed=v.landed,
+            q_world_flu=v.q_world_body_reported, omega_flu=v.omega_body_reported,
+            landed=v.landed,
             armed=self.sm.armed, mode=self.sm.mode, failsafe=bool(self.sm.failsafe),
             **v.battery_telemetry(),
         )  # fmt: skip
