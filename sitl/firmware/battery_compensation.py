@@ -99,9 +99,29 @@ class CompensatedThrust:
         return p if p < PWM_MAX else PWM_MAX
 
     def thrust_n(self, command: int, v_bat: float) -> float:
-        """Steady-state thrust of one motor for ``command`` at supply ``v_bat``, N."""
-        p = self.pwm(command)
-        return self.thrust_of_voltage(p * v_bat / PWM_MAX) if p else 0.0
+        """Steady-state thrust of one motor for ``command`` at supply ``v_bat``, N.
+
+        `pwm` and `thrust_of_voltage` in one (the hot path, inlined).
+        """
+        f = command * self.f_per_count
+        if f < self.f_min:
+            return 0.0
+        x = f * self._table_scale
+        i = int(x)
+        tab = self._v_table
+        v = (
+            tab[-1]
+            if i >= _TABLE_POINTS - 1
+            else tab[i] + (tab[i + 1] - tab[i]) * (x - i)
+        )
+        c0, c1, c2, c3 = self.c
+        v -= (c0 + v * (c1 + v * (c2 + v * c3)) - f) / (
+            c1 + v * (2.0 * c2 + 3.0 * v * c3)
+        )
+        p = int(PWM_MAX * v / self.v_filtered)
+        v = (p if p < PWM_MAX else PWM_MAX) * v_bat / PWM_MAX
+        f = c0 + v * (c1 + v * (c2 + v * c3))
+        return f if f > 0.0 else 0.0
 
 
 class UncompensatedThrust:

@@ -23,6 +23,10 @@ from sitl.profile import PidGains
 
 _F32 = struct.Struct("<f")
 _pack, _unpack = _F32.pack, _F32.unpack
+_F32X2 = struct.Struct("<2f")
+_F32X3 = struct.Struct("<3f")
+_pack2, _unpack2 = _F32X2.pack, _F32X2.unpack
+_pack3, _unpack3 = _F32X3.pack, _F32X3.unpack
 
 
 def f32(x: float) -> float:
@@ -109,9 +113,10 @@ class Pid32(Pid):
 
     Every input, gain and intermediate is rounded to float32 after each
     operation, in the firmware's order: P, then D, then I (the integral
-    clamped), then the feed-forward, each added to the output. (A product
-    or sum of two float32 values is exact in double precision, so one
-    rounding per operation gives the float32 result.)
+    clamped), then the feed-forward, each added to the output. (A product,
+    quotient or sum of two float32 values rounded once from double
+    precision is the float32 result; independent values are rounded
+    together, for speed.)
     """
 
     __slots__ = ()
@@ -126,32 +131,35 @@ class Pid32(Pid):
 
     def update(self, desired: float, measured: float) -> float:
         """One loop tick in float32: the output for ``desired`` and ``measured``."""
-        desired = _unpack(_pack(desired))[0]
-        measured = _unpack(_pack(measured))[0]
-        error = _unpack(_pack(desired - measured))[0]
-        if self.wrap:
-            error = wrap32(error)
-        dt = self.dt
-        out = _unpack(_pack(self.kp * error))[0]
+        desired, measured = _unpack2(_pack2(desired, measured))
         if self.on_measurement:
-            delta = _unpack(_pack(measured - self.prev_measured))[0]
+            error, delta = _unpack2(
+                _pack2(desired - measured, measured - self.prev_measured)
+            )
             if self.wrap:
-                delta = wrap32(delta)
-            deriv = _unpack(_pack(-delta / dt))[0]
+                error, delta = wrap32(error), wrap32(delta)
+            p, deriv, step = _unpack3(
+                _pack3(self.kp * error, -delta / self.dt, error * self.dt)
+            )
         else:
-            deriv = _unpack(_pack((_unpack(_pack(error - self.prev_error))[0]) / dt))[0]
+            error = f32(desired - measured)
+            if self.wrap:
+                error = wrap32(error)
+            change = f32(error - self.prev_error)
+            p, deriv, step = _unpack3(
+                _pack3(self.kp * error, change / self.dt, error * self.dt)
+            )
         self.prev_measured = measured
         self.prev_error = error
-        if self.kd:
-            out = _unpack(_pack(out + _unpack(_pack(self.kd * deriv))[0]))[0]
-        integral = _unpack(_pack(self.integral + _unpack(_pack(error * dt))[0]))[0]
+        d, integral = _unpack2(_pack2(self.kd * deriv, self.integral + step))
         limit = self.i_limit
         if limit:
             integral = limit if integral > limit else max(integral, -limit)
         self.integral = integral
-        out = _unpack(_pack(out + _unpack(_pack(self.ki * integral))[0]))[0]
+        pd, i = _unpack2(_pack2(p + d, self.ki * integral))
+        out = _unpack(_pack(pd + i))[0]
         if self.kff:
-            out = _unpack(_pack(out + _unpack(_pack(self.kff * desired))[0]))[0]
+            out = f32(out + f32(self.kff * desired))
         limit = self.out_limit
         if limit:
             out = limit if out > limit else max(out, -limit)

@@ -18,6 +18,7 @@ Parameters and their sources: the profile's ``[realism.battery]``
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Sequence
 
 from sitl.profile_realism import BatteryParams
@@ -64,11 +65,12 @@ class Battery:
     def load_current_a(self, thrusts_n: Sequence[float]) -> float:
         """Current drawn with the motors at ``thrusts_n`` (N each), A."""
         h = self.hover_n
+        sqrt = math.sqrt
         motors = 0.0
         for f in thrusts_n:
             if f > 0.0:
                 r = f / h
-                motors += r * r**0.5
+                motors += r * sqrt(r)
         return self.params.base_current_a + self.k_motor * motors
 
     def update(self, thrusts_n: Sequence[float], dt: float) -> float:

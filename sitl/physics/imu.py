@@ -9,7 +9,8 @@ sample at ``sample_hz``, each axis independently:
 
 The biases are drawn once at boot, uniform in ±``bias`` per axis (the
 residual after the firmware's start-up calibration), from the vehicle's
-seeded generator. Units: gyro deg/s, accelerometer g, body FLU.
+seeded generator, which also seeds the noise (drawn in blocks, for speed).
+Units: gyro deg/s, accelerometer g, body FLU.
 """
 
 from __future__ import annotations
@@ -17,13 +18,18 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
+
 from sitl.profile_realism import ImuParams
+
+_BLOCK = 3 * 4096
 
 
 class Imu:
     """One IMU's biases and noise levels."""
 
-    __slots__ = ("gyro_bias", "acc_bias", "gyro_sigma", "acc_sigma", "gauss")
+    __slots__ = ("gyro_bias", "acc_bias", "gyro_sigma", "acc_sigma", "_gen",
+                 "_normals", "_next")  # fmt: skip
 
     def __init__(self, params: ImuParams, sample_hz: float, rng: random.Random):
         """Draw the biases; the noise spreads at ``sample_hz``."""
@@ -33,16 +39,30 @@ class Imu:
         b, a = params.gyro_bias_deg_s, params.acc_bias_g
         self.gyro_bias = tuple(rng.uniform(-b, b) for _ in range(3))
         self.acc_bias = tuple(rng.uniform(-a, a) for _ in range(3))
-        self.gauss = rng.gauss
+        self._gen = np.random.default_rng(rng.getrandbits(64))
+        self._normals: list[float] = []
+        self._next = 0
+
+    def _three(self) -> tuple[float, float, float]:
+        """Three standard normal draws."""
+        k = self._next
+        if k + 3 > len(self._normals):
+            self._normals = self._gen.standard_normal(_BLOCK).tolist()
+            k = 0
+        self._next = k + 3
+        n = self._normals
+        return n[k], n[k + 1], n[k + 2]
 
     def gyro(self, true_deg_s: tuple[float, float, float]) -> tuple[float, ...]:
         """A gyro sample, deg/s, body FLU."""
-        s, g, b = self.gyro_sigma, self.gauss, self.gyro_bias
-        return (true_deg_s[0] + b[0] + g(0.0, s), true_deg_s[1] + b[1] + g(0.0, s),
-                true_deg_s[2] + b[2] + g(0.0, s))  # fmt: skip
+        s, b = self.gyro_sigma, self.gyro_bias
+        n0, n1, n2 = self._three()
+        return (true_deg_s[0] + b[0] + s * n0, true_deg_s[1] + b[1] + s * n1,
+                true_deg_s[2] + b[2] + s * n2)  # fmt: skip
 
     def accelerometer(self, true_g: tuple[float, float, float]) -> tuple[float, ...]:
         """An accelerometer sample, g, body FLU."""
-        s, g, b = self.acc_sigma, self.gauss, self.acc_bias
-        return (true_g[0] + b[0] + g(0.0, s), true_g[1] + b[1] + g(0.0, s),
-                true_g[2] + b[2] + g(0.0, s))  # fmt: skip
+        s, b = self.acc_sigma, self.acc_bias
+        n0, n1, n2 = self._three()
+        return (true_g[0] + b[0] + s * n0, true_g[1] + b[1] + s * n1,
+                true_g[2] + b[2] + s * n2)  # fmt: skip

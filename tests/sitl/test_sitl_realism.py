@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import random
 from pathlib import Path
 
 import pytest
@@ -242,3 +243,15 @@ def test_ground_effect_lifts_off_below_the_free_air_hover_command():
             v.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, u))
             v.step(10)
         assert (v.position_world[2] > 0.0) is lifts
+
+
+def test_inlined_thrust_path_is_pwm_then_the_cubic():
+    """`thrust_n` (the hot path) = F(PWM/65535 x v_bat) with PWM from `pwm`."""
+    rng = random.Random(5)
+    c = compensation()
+    for _ in range(2000):
+        cmd, v_bat = rng.randrange(0, 65536), rng.uniform(3.0, 4.2)
+        c.v_filtered = rng.uniform(3.0, 4.2)
+        pwm = c.pwm(cmd)
+        want = c.thrust_of_voltage(pwm * v_bat / 65535) if pwm else 0.0
+        assert c.thrust_n(cmd, v_bat) == pytest.approx(want, abs=1e-15)
