@@ -22,7 +22,7 @@ from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.thrust_map import hover_command, thrust_function
 from sitl.physics.battery import Battery, open_circuit_v
 from sitl.physics.realism import EFFECTS, Realism
-from sitl.profile import load_profile
+from sitl.profile import ProfileError, load_profile
 from sitl.vehicle import Vehicle
 
 GOLDEN = Path(__file__).parent / "data" / "ideal_trace.json"
@@ -255,3 +255,27 @@ def test_inlined_thrust_path_is_pwm_then_the_cubic():
         pwm = c.pwm(cmd)
         want = c.thrust_of_voltage(pwm * v_bat / 65535) if pwm else 0.0
         assert c.thrust_n(cmd, v_bat) == pytest.approx(want, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        ("capacity_mah = 250.0", "capacity_mah = -1.0",
+         r"\[realism.battery\].capacity_mah = -1.0: expected a number > 0"),
+        ("open_circuit_v = [3.00,", "open_circuit_v = [5.00,",
+         r"\[realism.battery\].open_circuit_v .*non-decreasing"),
+        ("thrust_min_n = 0.01282", "thrust_min_n = 0.5",
+         r"\[realism.thrust_compensation\].thrust_min_n = 0.5"),
+        ("float32 = true", "float32 = 1",
+         r"\[realism.firmware\].float32 = 1: expected true"),
+        ("mocap_latency_s = 0.008", "mocap_latency_s = 3.0",
+         r"\[realism.lab\].mocap_latency_s = 3.0"),
+    ],
+)  # fmt: skip
+def test_realism_tables_name_the_bad_value(tmp_path, old, new, match):
+    text = (Path(__file__).parents[2] / "sitl" / "profiles" / "cf21.toml").read_text()
+    assert old in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(ProfileError, match=match):
+        load_profile(bad)
