@@ -76,7 +76,8 @@ def test_battery_status_and_sys_status_carry_the_model_cell():
     assert wire.current_battery == round(b.base_current_a * 100)
     assert 99 <= wire.battery_remaining <= 100
     assert status[-1].voltage_battery_v == pytest.approx(v.battery_voltage_v, abs=1e-4)
-    ideal = [m for m in flown(sitl_with(), 1.2) if isinstance(m, BatteryStatus)]
+    sent = flown(sitl_with("--ideal"), 1.2)
+    ideal = [m for m in sent if isinstance(m, BatteryStatus)]
     assert ideal[-1].voltages_v[0] == 3.9 and math.isnan(ideal[-1].current_battery_a)
 
 
