@@ -7,7 +7,8 @@
          [--no-mocap] [--estimate-noise M] [--estimate-latency S]
                                                (sitl.physics.estimate)
          [--crtp udp:HOST:PORT]   (CRTP too, sitl.crtp; --link none: CRTP only)
-         [--ideal | --realistic | --realism EFFECT,...]  (sitl.physics.realism)
+         [--ideal | --realistic | --realism EFFECT,...] [--battery-soc S]
+                                               (sitl.physics.realism)
 
 It runs until interrupted (SIGINT or SIGTERM end it cleanly, closing the
 socket and the tlog) and logs one line per state change to stderr.
@@ -134,6 +135,7 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         estimate=estimate_from_args(a),
         crtp=a.crtp,
         realism=realism_from_args(a),
+        battery_soc=a.battery_soc,
     )
 
 

@@ -75,6 +75,8 @@ class SitlConfig:
     """``udp:HOST:PORT``: serve CRTP there too (`sitl.crtp`); None: MAVLink only."""
     realism: Realism = field(default_factory=Realism)
     """The realism effects on (`sitl.physics.realism`); all off: the ideal vehicle."""
+    battery_soc: float | None = None
+    """The cell's charge at boot, 0 ... 1 (None: the profile's; ``battery`` effect)."""
 
 
 def with_lab_latency(config: SitlConfig, profile: Profile) -> SitlConfig:
@@ -110,6 +112,7 @@ class Sitl:
             seed=config.seed,
             attitude_noise_rad=config.attitude_noise_rad,
             realism=config.realism,
+            battery_soc=config.battery_soc,
         )
         v = self.vehicle
         self.estimate = StateEstimate(config.estimate, seed=config.seed)

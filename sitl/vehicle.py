@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Sequence
+from dataclasses import replace
 
 from sitl.firmware.attitude_controller import AttitudeController
 from sitl.firmware.attitude_estimator import MahonyEstimator
@@ -71,6 +72,7 @@ class Vehicle:
         seed: int | None = None,
         attitude_noise_rad: float = 0.0,
         realism: Realism | None = None,
+        battery_soc: float | None = None,
     ):
         """Boot a vehicle at rest, level, motors stopped.
 
@@ -83,6 +85,11 @@ class Vehicle:
                 each Euler angle the controller sees, rad (0: an ideal
                 estimate, the default).
             realism: the realism effects on (None: none, the ideal vehicle).
+            battery_soc: the cell's state of charge at boot, 0 ... 1 (None:
+                the profile's ``initial_soc``); with the ``battery`` effect.
+
+        Raises:
+            ValueError: ``battery_soc`` outside the profile's charge table.
         """
         self.profile = profile
         air = profile.airframe
@@ -103,7 +110,7 @@ class Vehicle:
         self._controller = AttitudeController(
             profile.controller, profile.rates, semantics
         )
-        self._setup_power(realism)
+        self._setup_power(realism, battery_soc)
         self._setup_aero(realism)
         self._commander = Commander(profile)
         rates = profile.rates
@@ -126,10 +133,15 @@ class Vehicle:
         self._attitude_noise_deg = attitude_noise_rad * _DEG
         self._setup_estimator(realism)
 
-    def _setup_power(self, realism: Realism) -> None:
+    def _setup_power(self, realism: Realism, soc: float | None) -> None:
         """The supply (battery or constant) and the command -> thrust path."""
         p = self.profile
         bat = p.realism.battery
+        if soc is not None:
+            if not bat.soc[0] <= soc <= bat.soc[-1]:
+                raise ValueError(f"battery state of charge = {soc!r}: expected "
+                                 f"{bat.soc[0]:g} ... {bat.soc[-1]:g}")  # fmt: skip
+            bat = replace(bat, initial_soc=soc)
         self._supply_v = bat.map_reference_v
         self._battery = None
         if realism.battery:

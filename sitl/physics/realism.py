@@ -114,7 +114,7 @@ class Realism:
 
 
 def add_realism_arguments(p: argparse.ArgumentParser) -> None:
-    """``--ideal``, ``--realistic``, ``--realism LIST``."""
+    """``--ideal``, ``--realistic``, ``--realism LIST``, ``--battery-soc S``."""
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--ideal",
@@ -131,7 +131,13 @@ def add_realism_arguments(p: argparse.ArgumentParser) -> None:
         metavar="EFFECT,...",
         help="only these effects on (default: $SITL_REALISM or ideal)",
     )
-    # fmt: skip
+    p.add_argument(
+        "--battery-soc",
+        type=float,
+        metavar="S",
+        help="state of charge of the cell at boot, 0 ... 1 (with the battery "
+        "effect; default: the profile's, 1.0)",
+    )
 
 
 def realism_from_args(a: argparse.Namespace) -> Realism:

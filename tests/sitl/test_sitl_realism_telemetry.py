@@ -113,3 +113,17 @@ def test_lab_latency_where_none_is_asked():
         assert c.config.mocap.latency_s == 0.02
     finally:
         c.close()
+
+
+def test_battery_soc_flag():
+    sitl = sitl_with("--realism", "battery", "--battery-soc", "0.5")
+    try:
+        assert sitl.vehicle.battery_remaining == 0.5
+        b = load_profile("cf21").realism.battery
+        assert sitl.vehicle.battery_voltage_v == pytest.approx(
+            3.92 - b.internal_resistance_ohm * b.base_current_a
+        )
+    finally:
+        sitl.close()
+    flags = ["--realism", "battery", "--battery-soc", "1.5", "--duration", "0"]
+    assert main(flags) == 2
