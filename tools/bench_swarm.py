@@ -40,6 +40,9 @@ def circle_swap(size: int, radius: float, tf: float, steps: int) -> Swarm:
     """``size`` vehicles on a circle, each flying to the antipodal point."""
     base = load_swarm("swap4")
     m0 = base.missions[0]
+    half = max(float(m0.room_upper[0]), radius + 0.5)  # the room holds the circle
+    lower = np.array([-half, -half, m0.room_lower[2]])
+    upper = np.array([half, half, m0.room_upper[2]])
     missions, names = [], []
     for i in range(size):
         angle = 2 * math.pi * i / size + math.pi / 4
@@ -49,6 +52,7 @@ def circle_swap(size: int, radius: float, tf: float, steps: int) -> Swarm:
             dataclasses.replace(
                 m0, name=f"circle{size}/cf{i + 1}", tf=tf, steps=steps,
                 start_position=start, final_position=final,
+                room_lower=lower, room_upper=upper,
             )
         )  # fmt: skip
         names.append(f"cf{i + 1}")

@@ -35,6 +35,7 @@ from offboard.planning import (
     plan,
     plan_swarm,
 )
+from offboard.planning.nonconvex.swarm import DEFAULT_METHOD
 from offboard.planning.progress import (
     SLOW_S,
     announce_if_slow,
@@ -57,7 +58,7 @@ def add_plan_parser(sub) -> None:
     p.add_argument("--tf", help='override [time].tf: seconds, "min" or "min_fuel"')
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument(
-        "--method", choices=METHODS, default="stacked", help="swarm files: how"
+        "--method", choices=METHODS, default=DEFAULT_METHOD, help="swarm files: how"
     )
     p.add_argument(
         "--progress-after",
