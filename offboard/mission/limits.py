@@ -3,10 +3,12 @@
 Every limit is checked before anything is built from the value it bounds:
 the file's size and nesting while it is read (`protocol.config_file`), the
 number of tables of each array on the parsed file (`offboard.mission.file`),
-and the rest in `Mission` validation, before the planner allocates a
-program (which checks the program's size itself,
-`offboard.planning.size`). A value outside is bad input (`MissionError`,
-exit 2) naming the key, the value and the limit.
+the final time where it comes in (the file, ``offboard plan --tf``:
+`model.check_tf_limit`; a minimum-time search may try longer ones), and
+the rest in `Mission` validation (`model.check_limits`), before the
+planner allocates a program. A value outside is bad input
+(`MissionError`, exit 2) naming the key, the value and the limit, and
+pointing to `WHY`.
 
 How the numbers were chosen (measured on the project's 2-core machine;
 docs/missions.md has the table):
