@@ -53,6 +53,7 @@ from offboard.planning.nonconvex.swarm_guess import crossing_guesses
 from offboard.planning.nonconvex.swarm_merit import (
     LocalMerit,
     local_merit,
+    model_at_reference,
     separation_check,
 )
 from offboard.planning.nonconvex.vehicle_program import Outcome, Rows, Task
@@ -268,8 +269,12 @@ def _loop(run: _Run) -> DecomposedResult:
             [_trajectory(m, o) for m, o in zip(run.missions, out, strict=True)],
             [o.sigma for o in out],
         )
-        objective = np.array([o.objective for o in out])
-        pred_i = ref.merit.local - objective
+        at_ref = np.array([
+            model_at_reference(m, t, sg, task.rows, s.slack_weight)
+            for m, t, sg, task in zip(run.missions, ref.trajs, ref.sigmas, tasks,
+                                      strict=True)
+        ])  # fmt: skip
+        pred_i = np.maximum(at_ref - np.array([o.objective for o in out]), 0.0)
         predicted = float(np.sum(pred_i))
         if not first and predicted <= s.fuel_tol_rel * abs(ref.merit.total):
             res.converged = ref.valid

@@ -35,6 +35,7 @@ from offboard.planning.nonconvex.keepout import (
     interval_distances,
     pair_chord_distances,
 )
+from offboard.planning.nonconvex.vehicle_program import Rows
 
 
 @dataclass(frozen=True)
@@ -150,3 +151,27 @@ def separation_check(
         float(dist[best]), (int(i[q]), int(j[q])),
         float(k[best] * dt + tau[best]), len(dist),
     )  # fmt: skip
+
+
+def model_at_reference(
+    m: Mission, ref: Trajectory, sigma: np.ndarray, rows: Rows, weight: float
+) -> float:
+    """A vehicle's subproblem objective at its own reference, m/s.
+
+    ``fuel + weight * sum of the slacks the reference needs``: per keep-out
+    interval the largest ``offset + |u + g| dt^2 / 8 - normal . r`` of its
+    rows (`vehicle_program.Rows`), floored at 0. The predicted decrease of a
+    step is this minus the subproblem's optimum (never negative: the
+    reference is feasible in its own subproblem). A linearised keep-out
+    can ask more of the reference than the merit's violation (a chord deep
+    in an obstacle is pushed sideways), so this may exceed the reference's
+    local merit.
+    """
+    fuel = m.dt * float(np.sum(sigma))
+    if not rows.size:
+        return fuel
+    beta = own_bulges(m, ref)[rows.interval]
+    need = rows.offset + beta - np.sum(rows.normal * ref.position[rows.node], axis=1)
+    per_group = np.zeros(rows.groups)
+    np.maximum.at(per_group, rows.group, need)
+    return fuel + weight * float(np.sum(per_group))
