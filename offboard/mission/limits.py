@@ -23,8 +23,10 @@ docs/missions.md has the table):
   each is one more solve when an infeasible mission is diagnosed, and 100
   full-window corridors at N = 50 solve in 0.18 s (300 take 1.8 s).
 - ``MAX_OBSTACLES``: 100 keep-out boxes at N = 40 plan by SCP in 0.9 s.
-- ``MAX_VEHICLES``: a swarm of 8 plans jointly in 1.2 s, of 16 in 88 s;
-  the pairs grow as M^2.
+- ``MAX_VEHICLES``: the decomposed swarm planner (one subproblem per
+  vehicle, ``docs/swarms.md``) plans a crossing swap of 16 in about 1 s,
+  of 49 in about 5 s and of 64 in about 6 s; the older stacked method
+  takes a minute at 16 (choose it for small swarms only).
 - Physical ranges: beyond them the program's data spans so many decades
   that Clarabel fails (a thrust-to-weight ratio of 1e12 is reported dual
   infeasible, a 1e300 s flight overflows dt^2), and no quadrotor flies
@@ -49,8 +51,8 @@ MAX_DISTINCT = 100
 tables count once)."""
 MAX_OBSTACLES = 100
 """``[[obstacles]]``: at most 100 keep-out shapes."""
-MAX_VEHICLES = 16
-"""``[[vehicles]]`` of a swarm file: at most 16."""
+MAX_VEHICLES = 64
+"""``[[vehicles]]`` of a swarm file: at most 64."""
 MAX_COORDINATE_M = 1e6
 """Positions, bounds and obstacles: ``|x| <= 1000 km`` in each component."""
 MAX_SPEED_M_S = 1e3

@@ -184,8 +184,10 @@ def test_too_many_vehicles_in_a_swarm_file(tmp_path):
     doc = copy.deepcopy(SWARM)
     one = doc["vehicles"][0]
     doc["vehicles"] = [one | {"name": f"cf{k}"} for k in range(limits.MAX_VEHICLES + 1)]
-    message = _refused(tmp_path, dumps(doc), "[[vehicles]]", "at most 16")
-    assert "it has 17" in message
+    message = _refused(
+        tmp_path, dumps(doc), "[[vehicles]]", f"at most {limits.MAX_VEHICLES}"
+    )
+    assert f"it has {limits.MAX_VEHICLES + 1}" in message
     path = tmp_path / "s.toml"
     path.write_text(dumps(doc))
     with pytest.raises(MissionError, match=r"\[\[vehicles\]\]"):
