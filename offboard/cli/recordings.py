@@ -14,6 +14,7 @@ from offboard.flight.link import LinkKind
 from offboard.mission.model import MissionError
 from offboard.recording import viewer_command
 from offboard.recording.report import render_report
+from offboard.recording.web_viewer import GRPC_PORT, WEB_PORT, serve_web_viewer
 
 
 def add_recording_parsers(sub) -> None:
@@ -31,6 +32,21 @@ def add_recording_parsers(sub) -> None:
     r.add_argument("--out", type=Path, help="folder (default: next to the file)")
     v = sub.add_parser("view", help="open a recording in the Rerun viewer")
     v.add_argument("recording", type=Path)
+    v.add_argument(
+        "--web",
+        action="store_true",
+        help="serve the web viewer on 127.0.0.1 and print its URL "
+        "(over SSH: forward both ports, docs/recordings.md)",
+    )
+    v.add_argument(
+        "--port", type=int, default=WEB_PORT, help="the web viewer's HTTP port (--web)"
+    )
+    v.add_argument(
+        "--grpc-port",
+        type=int,
+        default=GRPC_PORT,
+        help="the port the page fetches the recording from (--web)",
+    )
 
 
 def run_demo_command(args: argparse.Namespace) -> int:
@@ -58,5 +74,31 @@ def run_report(args: argparse.Namespace) -> int:
 
 
 def run_view(args: argparse.Namespace) -> int:
-    """``offboard view``: the Rerun viewer on a recording; its exit code."""
-    return subprocess.call(viewer_command(args.recording))
+    """``offboard view``: the Rerun viewer on a recording (or the web viewer)."""
+    if not args.recording.is_file():
+        print(f"offboard: recording: no file {args.recording}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for name, port in (("--port", args.port), ("--grpc-port", args.grpc_port)):
+        if not 1 <= port <= 65535:
+            print(f"offboard: {name}: {port} (expected a TCP port, 1..65535)",
+                  file=sys.stderr)  # fmt: skip
+            return EXIT_BAD_INPUT
+    if args.port == args.grpc_port:
+        print(f"offboard: --grpc-port: {args.grpc_port} (expected a port other "
+              "than --port's)", file=sys.stderr)  # fmt: skip
+        return EXIT_BAD_INPUT
+    if not args.web:
+        return subprocess.call(viewer_command(args.recording))
+    stop = threading.Event()
+    stop_on_signals(stop)
+    try:
+        return serve_web_viewer(
+            args.recording,
+            args.port,
+            args.grpc_port,
+            lambda line: print(line, flush=True),
+            stop.is_set,
+        )
+    except RuntimeError as exc:
+        print(f"offboard: web viewer: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT

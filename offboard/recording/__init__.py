@@ -7,14 +7,18 @@ Modules:
 
 - `paths`: the timeline, `time_ns` stamps, the entity-path table and the
   suffixes of a plan logged again, colours, `to_json`;
-- `blueprint`: the default viewer layout, `flight_blueprint`;
-- `scene`, `planned`, `ticks`: what the writer draws of the mission, the
-  flight plan and each flown tick;
+- `blueprint`: the default viewer layout, `flight_blueprint` and its
+  `LayoutFacts`; `extent`: the facts the writer collects for it;
+- `scene`, `planned`, `ticks`, `styles`: what the writer draws of the
+  mission, the flight plan and each flown tick, and how;
+- `summary_panel`: the summary panel's Markdown (rounded numbers);
 - `writer`: `FlightRecorder`, its tick buffer, flush thread and SIGTERM
-  handling;
+  handling; `compaction`: the rewrite with merged chunks at close;
 - `reader`: `read_recording` -> `RecordedFlight` (killed writers included),
   `recording_entity_paths`;
 - `viewer`: `viewer_command` and `verify_recording` (the rerun CLI);
+  `web_viewer`: the web viewer served on localhost (``offboard view --web``);
+  `render`: screenshots through the native viewer under Xvfb;
 - `swarm`: `record_swarm`, a swarm flight's recording;
 - `report`: the thesis' figures from a recording (matplotlib).
 """
@@ -41,6 +45,7 @@ from offboard.recording.reader import (
     read_recording,
     recording_entity_paths,
 )
+from offboard.recording.styles import VEHICLE_HALF_SIZE
 from offboard.recording.swarm import SWARM_COLORS, record_swarm, swarm_vehicle_path
 from offboard.recording.ticks import euler_world_deg
 from offboard.recording.viewer import (
@@ -51,7 +56,6 @@ from offboard.recording.viewer import (
 from offboard.recording.writer import (
     FLUSH_TIMEOUT_S,
     THRUST_ARROW_M,
-    VEHICLE_HALF_SIZE,
     FlightRecorder,
 )
 

@@ -27,6 +27,11 @@ static
 ``/metadata/info``                  TextDocument: JSON (profile, planner, ...)
 ``/metadata/outcome``               TextDocument: JSON summary (at the end)
 ``/metadata/segments``              TextDocument: JSON segment names and times
+``/metadata/summary``               TextDocument: Markdown, the rounded numbers
+                                    (at the end; for the summary panel)
+``/world/obstacles``                Boxes3D and Cylinders3D: keep-out shapes
+``/flight/segment``                 StateChange: the segment flown from each
+                                    segment's start (the segments lane)
 planned (one ``send_columns`` per series, at the plan's nodes)
 ``/series/position/{a}/planned``    Scalars, m
 ``/series/velocity/{a}/planned``    Scalars, m/s
@@ -78,15 +83,22 @@ AXES = ("x", "y", "z")
 EULER = ("roll", "pitch", "yaw")
 """The ZYX Euler angles of the attitude series (``{e}``)."""
 
-GREEN, DARK_GREEN = (0, 170, 0), (90, 140, 90)
-RED, ORANGE, PURPLE, BLUE, GREY = (
-    (220, 50, 50),
-    (255, 150, 0),
-    (150, 60, 200),
-    (40, 110, 230),
-    (128, 128, 128),
-)
-"""The recording's colours, RGB 0..255 (shared by the flight and swarm files)."""
+# Okabe & Ito's colour-blind-safe palette, RGB 0..255 (shared by the flight
+# and swarm files): planned is always blue, flown always orange.
+BLUE = (0, 114, 178)
+ORANGE = (230, 159, 0)
+SKY_BLUE = (86, 180, 233)
+GREEN = (0, 158, 115)
+YELLOW = (240, 228, 66)
+VERMILLION = (213, 94, 0)
+PURPLE = (204, 121, 167)
+GREY = (150, 150, 150)
+PLANNED, FLOWN, VEHICLE, COMMANDED = BLUE, ORANGE, PURPLE, VERMILLION
+"""Roles: the plan, the estimate flown, the vehicle's own, the commands."""
+PLANNED_RGBA = (*BLUE, 150)
+"""The plan drawn wide and translucent, so the thin flown line shows on it."""
+AXIS_COLORS = (VERMILLION, GREEN, BLUE)
+"""x, y, z of a per-axis series drawn together (the tracking error)."""
 
 FloatArray = np.ndarray
 """A float numpy array (world frame, SI units unless said otherwise)."""

@@ -14,13 +14,12 @@ from numpy.typing import ArrayLike
 
 from offboard.recording.paths import (
     AXES,
-    BLUE,
+    AXIS_COLORS,
+    COMMANDED,
     EULER,
-    GREEN,
+    FLOWN,
     GREY,
-    ORANGE,
-    PURPLE,
-    RED,
+    VEHICLE,
     FloatArray,
 )
 from protocol.frames import q_world_flu_from_q_ned_frd
@@ -100,23 +99,39 @@ def xyzw_world(q_ned_frd: np.ndarray) -> FloatArray:
     return q[..., [1, 2, 3, 0]]
 
 
-def flown_styles() -> list[tuple[str, str, tuple[int, int, int]]]:
-    """(entity, legend name, RGB colour) of every flown series.
+FLOWN_WIDTH, VEHICLE_WIDTH, PLANNED_WIDTH = 1.5, 1.0, 4.0
+"""Line widths in the plots, ui points: the plan is a wide translucent band
+under the thin flown line, and the vehicle's own a hairline on top."""
 
-    The writer logs them once, statically, as ``SeriesLines``.
+
+def flown_styles() -> list[tuple[str, str, tuple[int, int, int], float]]:
+    """(entity, legend name, RGB colour, line width) of every flown series.
+
+    The writer logs them once, statically, as ``SeriesLines``. Each view
+    holds one quantity on one axis (its name says which, with the unit),
+    so a legend names only the source: planned, estimate, vehicle,
+    commanded, measured.
     """
     styles = []
     for q in ("position", "velocity"):
         for a in AXES:
-            styles.append((f"/series/{q}/{a}/flown", f"{a} estimate", RED))
-            styles.append((f"/series/{q}/{a}/vehicle", f"{a} vehicle", ORANGE))
-    for a, color in zip(AXES, (RED, GREEN, BLUE), strict=True):
-        styles.append((f"/series/u/{a}/commanded", f"u{a} commanded", PURPLE))
-        styles.append((f"/series/error/{a}", f"e{a}", color))
+            styles.append((f"/series/{q}/{a}/flown", "estimate", FLOWN, FLOWN_WIDTH))
+            styles.append(
+                (f"/series/{q}/{a}/vehicle", "vehicle", VEHICLE, VEHICLE_WIDTH)
+            )
+    for a, color in zip(AXES, AXIS_COLORS, strict=True):
+        styles.append((f"/series/u/{a}/commanded", "commanded", COMMANDED, FLOWN_WIDTH))
+        styles.append((f"/series/error/{a}", f"{a}", color, FLOWN_WIDTH))
     for e in EULER:
-        styles.append((f"/series/attitude/{e}/commanded", f"{e} commanded", PURPLE))
-        styles.append((f"/series/attitude/{e}/measured", f"{e} measured", RED))
-    styles.append(("/series/error/norm", "|e|", GREY))
-    styles.append(("/series/thrust/commanded", "|u| commanded", PURPLE))
-    styles.append(("/series/thrust_normalized/commanded", "thrust 0..1", PURPLE))
+        styles.append(
+            (f"/series/attitude/{e}/commanded", "commanded", COMMANDED, FLOWN_WIDTH)
+        )
+        styles.append(
+            (f"/series/attitude/{e}/measured", "measured", FLOWN, VEHICLE_WIDTH)
+        )
+    styles.append(("/series/error/norm", "|e| (runner)", GREY, FLOWN_WIDTH))
+    styles.append(("/series/thrust/commanded", "|u| commanded", COMMANDED, FLOWN_WIDTH))
+    styles.append(
+        ("/series/thrust_normalized/commanded", "commanded", COMMANDED, FLOWN_WIDTH)
+    )
     return styles

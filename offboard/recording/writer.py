@@ -11,7 +11,9 @@ and flushes the stream to the file every ``flush_interval_s`` of wall time
 most about that much: measured 21-252 ms over 16 kills at 100 Hz, and the
 file still opens (`read_recording`, the viewer; ``rerun rrd optimize``
 adds the missing footer). `close` sends the rest and writes the RRD
-footer, so ``rerun rrd verify`` passes; it also runs at interpreter exit
+footer, so ``rerun rrd verify`` passes, then rewrites the file with its
+chunks merged (about 25 times fewer) and the layout fitted to the flight
+(`offboard.recording.compaction`); it also runs at interpreter exit
 (after Ctrl-C, say) and on SIGTERM, which a recorder maps to
 ``SystemExit(143)`` while open when SIGTERM has its default disposition
 (a handler installed by the caller, like the CLI's, is left alone). With
@@ -37,18 +39,17 @@ from numpy.typing import ArrayLike
 from offboard.flight_plan import FlightPlan
 from offboard.mission.model import Mission
 from offboard.planning import Plan
-from offboard.recording.blueprint import flight_blueprint
+from offboard.recording.blueprint import SEGMENTS_PATH, SUMMARY_PATH, flight_blueprint
+from offboard.recording.compaction import Compaction, compact_or_keep
+from offboard.recording.extent import FlightExtent
 from offboard.recording.paths import (
     AXES,
-    BLUE,
-    DARK_GREEN,
+    COMMANDED,
     EULER,
-    GREEN,
-    GREY,
-    ORANGE,
-    PURPLE,
-    RED,
+    FLOWN,
+    PLANNED_RGBA,
     REPLANS_PATH,
+    SKY_BLUE,
     TIMELINE,
     FloatArray,
     planned_path,
@@ -66,11 +67,12 @@ from offboard.recording.planned import (
     segment_samples,
     segment_table,
 )
-from offboard.recording.scene import boxes, scene_box, waypoint_points
+from offboard.recording.scene import log_scene, log_waypoints
+from offboard.recording.styles import log_airframe, log_flown_styles, log_plan_styles
+from offboard.recording.summary_panel import summary_markdown
 from offboard.recording.ticks import (
     Tick,
     euler_world_deg,
-    flown_styles,
     optional_vector,
     vector,
     xyzw_world,
@@ -80,8 +82,10 @@ THRUST_ARROW_M = 0.05
 """Length of the drawn thrust arrow per m/s^2 of u, m (hover: 0.49 m)."""
 FLUSH_TIMEOUT_S = 0.1
 """Longest wait of one flush, s (a viewer that is not running times out)."""
-VEHICLE_HALF_SIZE = (0.046, 0.046, 0.012)
-"""Half sizes of the drawn airframe, m (a Crazyflie: 92 mm motor to motor)."""
+PLANNED_RADIUS_UI, FLOWN_RADIUS_UI = -3.0, -1.25
+"""Line radii of the planned and flown 3D paths, ui points (negative: the
+same on screen at any framing): the plan a wide translucent band, the
+flown path a thin line over it."""
 
 
 class FlightRecorder:
@@ -99,6 +103,7 @@ class FlightRecorder:
         viewer_url: str | None = None,
         application_id: str = "lcvx-offboard",
         flush_interval_s: float = 0.25,
+        compact: bool = True,
     ):
         """Open the sinks and start the flush thread.
 
@@ -109,9 +114,12 @@ class FlightRecorder:
             application_id: the recording's application id.
             flush_interval_s: wall-time period of sending and flushing, s;
                 after a SIGKILL at most about this much is missing.
+            compact: rewrite the file with merged chunks and the final
+                layout when it closes (`offboard.recording.compaction`).
         """
         self.path = None if path is None else Path(path)
         self.flush_interval_s = float(flush_interval_s)
+        self.compact = bool(compact)
         self._ticks: list[Tick] = []
         self._replans: list[tuple[float, Plan, float]] = []
         self._buffer_lock = threading.Lock()
@@ -122,6 +130,12 @@ class FlightRecorder:
         self._flush_failed = False
         self._closed = False
         self._previous_sigterm: object = None
+        self._extent = FlightExtent()
+        self._mission: Mission | None = None
+        self._room: tuple | None = None
+        self._planner: Mapping[str, object] | None = None
+        self.compaction: Compaction | None = None
+        """Chunks and bytes before and after the compaction at close (or None)."""
         self._rec: rr.RecordingStream | None = None
         if self.path is None and viewer_url is None:
             self._closed = True
@@ -173,44 +187,9 @@ class FlightRecorder:
         if rec is None or self._closed:
             return
         rec.send_recording_name(mission.name)
-        room = scene_box(mission)
-        centre, half = boxes(*room)
-        rec.log(
-            "/world/room",
-            rr.Boxes3D(
-                centers=[centre],
-                half_sizes=[half],
-                colors=[GREY],
-                labels=[mission.name],
-                fill_mode=rr.components.FillMode.MajorWireframe,
-            ),
-            static=True,
-        )
-        if mission.corridors:
-            lower = np.array([np.clip(c.lower, *room) for c in mission.corridors])
-            upper = np.array([np.clip(c.upper, *room) for c in mission.corridors])
-            centres, halves = boxes(lower, upper)
-            labels = [
-                c.name or f"corridor {i}" for i, c in enumerate(mission.corridors)
-            ]
-            rec.log(
-                "/world/corridors",
-                rr.Boxes3D(
-                    centers=centres,
-                    half_sizes=halves,
-                    colors=[(*BLUE, 50)],
-                    labels=labels,
-                    fill_mode=rr.components.FillMode.TransparentFillMajorWireframe,
-                ),
-                static=True,
-            )
-        points, labels = waypoint_points(mission, room)
-        if len(points):
-            rec.log(
-                "/world/waypoints",
-                rr.Points3D(points, radii=0.05, colors=[(255, 200, 0)], labels=labels),
-                static=True,
-            )
+        self._mission, self._room = mission, log_scene(rec, mission)
+        planner = metadata.get("planner")
+        self._planner = planner if isinstance(planner, Mapping) else None
         rec.log("/metadata/mission", rr.TextDocument(mission_text), static=True)
         rec.log("/metadata/info", rr.TextDocument(to_json(metadata)), static=True)
         self._flush()
@@ -232,8 +211,11 @@ class FlightRecorder:
         ns, state = join_blocks([b[0] for b in blocks])
         u_ns, inputs = join_blocks([b[1] for b in blocks])
         with self._send_lock:
-            self._log_plan_styles(index)
-            self._log_plan_path(flight, index)
+            log_plan_styles(self._rec, index)
+            strips = self._log_plan_path(flight, index)
+            self._log_segments(flight, t0)
+            if index == 0:
+                self._first_plan_facts(flight, t0, strips)
             for i, a in enumerate(AXES):
                 self._scalars(planned_series("position", a, index), ns, state[:, i])
                 self._scalars(planned_series("velocity", a, index), ns, state[:, 3 + i])
@@ -246,16 +228,45 @@ class FlightRecorder:
             )
             self._flush()
 
-    def _log_plan_path(self, flight: FlightPlan, index: int) -> None:
-        """The static 3D path, one strip per segment."""
+    def _log_plan_path(self, flight: FlightPlan, index: int) -> list[FloatArray]:
+        """The static 3D path, one strip per segment (unlabelled: see the lane)."""
         strips = [dense_path(s) for s in flight.segments]
-        colors = [GREEN if s.name == "mission" else DARK_GREEN for s in flight.segments]
-        labels = [s.name for s in flight.segments]
         self._rec.log(
             planned_path(index),
-            rr.LineStrips3D(strips, colors=colors, radii=0.01, labels=labels),
+            rr.LineStrips3D(
+                strips,
+                colors=[PLANNED_RGBA if index == 0 else (*SKY_BLUE, 170)],
+                radii=PLANNED_RADIUS_UI,
+            ),
             static=True,
         )
+        return strips
+
+    def _log_segments(self, flight: FlightPlan, t0: float) -> None:
+        """The segments lane: each segment's name from its start; "landed" after."""
+        names = [s.name for s in flight.segments] + ["landed"]
+        starts = [t0 + s.start_t for s in flight.segments] + [t0 + flight.duration]
+        self._rec.send_columns(
+            SEGMENTS_PATH,
+            indexes=[time_column(time_ns(starts))],
+            columns=rr.StateChange.columns(state=names),
+        )
+
+    def _first_plan_facts(self, flight: FlightPlan, t0: float, strips: list) -> None:
+        """Waypoints on the vehicle clock; the live layout framed on the plan."""
+        mission = flight.segment("mission")
+        span = None
+        if mission is not None:
+            span = (
+                int(time_ns(t0 + mission.start_t)),
+                int(time_ns(t0 + mission.end_t)),
+            )
+            if self._mission is not None and self._room is not None:
+                log_waypoints(
+                    self._rec, self._mission, self._room, t0 + mission.start_t
+                )
+        self._extent.add_plan(strips, span)
+        self._rec.send_blueprint(flight_blueprint(self._extent.facts(live=True)))
 
     # ---- the flight ---------------------------------------------------------
 
@@ -331,7 +342,10 @@ class FlightRecorder:
     def _send_replan(self, t: float, plan: Plan, start_t: float) -> None:
         self._rec.set_time(TIMELINE, duration=np.timedelta64(int(time_ns(t)), "ns"))
         self._rec.log(
-            REPLANS_PATH, rr.LineStrips3D([plan.position], colors=[ORANGE], radii=0.006)
+            REPLANS_PATH,
+            rr.LineStrips3D(
+                [plan.position], colors=[SKY_BLUE], radii=PLANNED_RADIUS_UI
+            ),
         )
         ns = time_ns(start_t + plan.t)
         for i, a in enumerate(AXES):
@@ -346,6 +360,11 @@ class FlightRecorder:
         self.drain()
         self._rec.log(
             "/metadata/outcome", rr.TextDocument(to_json(summary)), static=True
+        )
+        name = self._mission.name if self._mission is not None else "flight"
+        text = summary_markdown(name, summary, self._planner)
+        self._rec.log(
+            SUMMARY_PATH, rr.TextDocument(text, media_type="text/markdown"), static=True
         )
         self._flush()
 
@@ -377,6 +396,9 @@ class FlightRecorder:
             self._rec.disconnect()  # writes the footer
             atexit.unregister(self.close)
             self._restore_sigterm()
+        if self.path is not None and self.compact:
+            final = flight_blueprint(self._extent.facts(live=False))
+            self.compaction = compact_or_keep(self.path, final)
 
     def __enter__(self) -> FlightRecorder:
         return self
@@ -427,7 +449,9 @@ class FlightRecorder:
             self._scalars(f"/series/velocity/{a}/flown", ns, est_v[:, i])
             self._scalars(f"/series/u/{a}/commanded", ns, u[:, i])
             self._scalars(f"/series/error/{a}", ns, ref_p[:, i] - est_p[:, i])
-        self._scalars("/series/error/norm", ns, np.array([k.error_m for k in ticks]))
+        error_m = np.array([k.error_m for k in ticks])
+        self._extent.add_ticks(ns, est_p, error_m)
+        self._scalars("/series/error/norm", ns, error_m)
         self._scalars("/series/thrust/commanded", ns, np.linalg.norm(u, axis=1))
         self._scalars(
             "/series/thrust_normalized/commanded",
@@ -493,14 +517,16 @@ class FlightRecorder:
             columns=rr.Arrows3D.columns(
                 origins=est_p,
                 vectors=THRUST_ARROW_M * u,
-                colors=np.tile(PURPLE, (n, 1)),
+                colors=np.tile(COMMANDED, (n, 1)),
             ),
         )
         self._rec.send_columns(
             "/world/reference",
             indexes=index,
             columns=rr.Points3D.columns(
-                positions=ref_p, radii=np.full(n, 0.02), colors=np.tile(GREEN, (n, 1))
+                positions=ref_p,
+                radii=np.full(n, -4.0),
+                colors=np.tile(SKY_BLUE, (n, 1)),
             ),
         )
         strip = (
@@ -512,37 +538,15 @@ class FlightRecorder:
         self._rec.send_columns(
             "/world/flown/path",
             indexes=[time_column(ns[-1:])],
-            columns=rr.LineStrips3D.columns(strips=[strip], colors=[RED], radii=[0.01]),
+            columns=rr.LineStrips3D.columns(
+                strips=[strip], colors=[FLOWN], radii=[FLOWN_RADIUS_UI]
+            ),
         )
 
     def _log_styles(self) -> None:
-        """Names and colours of the flown series, and the airframe (static)."""
-        rec = self._rec
-        for entity, name, color in flown_styles():
-            rec.log(entity, rr.SeriesLines(names=[name], colors=[color]), static=True)
-        rec.log("/world/vehicle", rr.TransformAxes3D(0.1), static=True)
-        rec.log(
-            "/world/vehicle/body",
-            rr.Boxes3D(half_sizes=[VEHICLE_HALF_SIZE], colors=[ORANGE]),
-            static=True,
-        )
-
-    def _log_plan_styles(self, index: int) -> None:
-        """Names and colours of the planned series of the ``index``-th plan."""
-        tag = "planned" if index == 0 else f"replanned {index}"
-        color = GREEN if index == 0 else BLUE
-        for q in ("position", "velocity", "u"):
-            for a in AXES:
-                self._rec.log(
-                    planned_series(q, a, index),
-                    rr.SeriesLines(names=[f"{a} {tag}"], colors=[color]),
-                    static=True,
-                )
-        self._rec.log(
-            sigma_series(index),
-            rr.SeriesLines(names=[f"sigma {tag}"], colors=[color]),
-            static=True,
-        )
+        """Names, colours and widths of the flown series, and the airframe (static)."""
+        log_flown_styles(self._rec)
+        log_airframe(self._rec)
 
     def _map_sigterm(self) -> None:
         """SIGTERM -> SystemExit(143) while open, if its disposition is default."""
