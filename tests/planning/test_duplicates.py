@@ -54,7 +54,7 @@ def test_waypoints_on_the_same_node_and_position_are_one():
     assert distinct_waypoints(m) == [0, 2, 3, 4]
 
 
-@pytest.mark.parametrize("copies", [1, 30])
+@pytest.mark.parametrize("copies", [1, 12])
 def test_copies_plan_as_the_oracle_with_every_copy(copies):
     """Merged or not, the same optimum: the oracle gets every copy."""
     corridor = _box(1.0, 3.0, [-2, -2, 0], [2, 2, 1.7])

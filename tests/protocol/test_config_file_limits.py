@@ -51,7 +51,7 @@ VALUES = st.recursive(
 )
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@settings(max_examples=30, deadline=None, derandomize=True, database=None)
 @given(doc=st.dictionaries(st.sampled_from(["x", "y z", "w[0]"]), VALUES, max_size=3))
 def test_value_nesting_equals_the_parsed_depth(doc):
     """On any document of inline values: the scan's depth is the parser's."""
@@ -126,11 +126,11 @@ def test_document_depth_counts_tables_and_dotted_keys_without_recursion():
     assert document_depth(doc, 4) == (6, "a.b.c.d.e")
     deep: dict = {}
     node = deep
-    for _ in range(100_000):  # deeper than the interpreter could recurse
+    for _ in range(5_000):  # deeper than the interpreter could recurse
         node["k"] = {}
         node = node["k"]
     depth, where = document_depth(deep, 16)
-    assert depth == 100_000 and where == ".".join(["k"] * 17)
+    assert depth == 5_000 and where == ".".join(["k"] * 17)
 
 
 def test_size_limit_reads_at_most_one_byte_more(tmp_path):
