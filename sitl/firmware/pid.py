@@ -151,7 +151,10 @@ class Pid32(Pid):
             )
         self.prev_measured = measured
         self.prev_error = error
-        d, integral = _unpack2(_pack2(self.kd * deriv, self.integral + step))
+        if self.kd:
+            d, integral = _unpack2(_pack2(self.kd * deriv, self.integral + step))
+        else:  # kd 0: the D term is +-0 and P + D is P, exactly
+            d, integral = 0.0, _unpack(_pack(self.integral + step))[0]
         limit = self.i_limit
         if limit:
             integral = limit if integral > limit else max(integral, -limit)
