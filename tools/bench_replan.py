@@ -16,13 +16,25 @@ of the same remaining missions, re-solved afterwards in this process.
                                  [--steps 30 50] [--backends clarabel qpsolvers]
 
 Targets: p99 <= 25 ms, zero missed deadlines at 20 Hz.
+
+First, without a SITL (``--offline-runs``, 0 to skip): the replanner's solve
+path alone, in this process, at N = 50 on each mission: a `Replanner` is
+driven through the mission at 20 Hz from the current plan's own state plus
+1 mm / 1 mm/s noise (as a tracked flight sees it), once with the planner's
+kept structures and solvers (the default) and once with them dropped before
+every replan (``cold``: each replan builds and sets up its program afresh,
+as before the cache), the two round-robin; median, p99 and max in ms.
+In flight the latency also holds the runner's other threads (the GIL is
+switched every 5 ms), so the flown figures are higher.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import re
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,9 +42,11 @@ import numpy as np
 from offboard.demo.sitl_process import running_sitl
 from offboard.flight.config import FlyConfig
 from offboard.flight.runner import Runner
-from offboard.mission.file import resolve_mission
+from offboard.mission.file import load_mission, resolve_mission
 from offboard.planning import InfeasibleMission, SolverFailed, plan
+from offboard.planning.parametric import PROGRAMS
 from offboard.replanning import ReplanSettings
+from offboard.replanning.replanner import Replanner
 
 
 def mission_on(name: str, steps: int, folder: Path) -> Path:
@@ -73,6 +87,46 @@ def fuel_vs_clarabel(runner: Runner, samples: int = 40) -> float:
     return float(np.median(ratios)) if ratios else float("nan")
 
 
+def offline_latencies(name: str, steps: int, cold: bool, seed: int) -> np.ndarray:
+    """Replan latencies (ms) of one pass through mission ``name`` at 20 Hz.
+
+    ``cold``: the planner's kept structures are dropped before each replan.
+    """
+    m = load_mission(name).with_steps(steps)
+    first = plan(m)
+    r = Replanner(m, first, ReplanSettings(), time.perf_counter)
+    rng = np.random.default_rng(seed)
+    t = 0.0
+    while r.active(t + r.settings.period_s):
+        t += r.settings.period_s
+        switch = r.switch_time(t + 0.005)
+        p, v, _ = r.reference(switch)
+        if cold:
+            PROGRAMS.clear()
+        gc.collect()
+        r.replan(switch, p + rng.normal(0, 1e-3, 3), v + rng.normal(0, 1e-3, 3),
+                 deadline_s=1.0)  # fmt: skip
+    return 1e3 * np.asarray(r.latencies_s)
+
+
+def offline(missions: list[str], steps: int, runs: int) -> None:
+    """Print the solve path's replan latency, kept against cold, per mission."""
+    print(f"replan solve path without a SITL, N = {steps}, {runs} passes each "
+          "(kept and cold round-robin), wall ms")  # fmt: skip
+    print(f"{'mission':10s} {'mode':5s} {'n':>4s} {'med':>6s} {'p99':>6s} {'max':>6s}")
+    for name in missions:
+        lat: dict[str, list[np.ndarray]] = {"kept": [], "cold": []}
+        offline_latencies(name, steps, False, 0)  # warm-up
+        for k in range(runs):
+            for mode in ("kept", "cold") if k % 2 == 0 else ("cold", "kept"):
+                lat[mode].append(offline_latencies(name, steps, mode == "cold", k))
+        for mode, parts in lat.items():
+            a = np.concatenate(parts)
+            p99 = np.percentile(a, 99)
+            print(f"{name:10s} {mode:5s} {len(a):4d} {np.median(a):6.2f} "
+                  f"{p99:6.2f} {a.max():6.2f}", flush=True)  # fmt: skip
+
+
 def main() -> None:
     """Fly every combination and print one line each."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -80,7 +134,13 @@ def main() -> None:
     parser.add_argument("--missions", nargs="+", default=["table_4_2", "table_4_3"])
     parser.add_argument("--steps", nargs="+", type=int, default=[30, 50])
     parser.add_argument("--backends", nargs="+", default=["clarabel", "qpsolvers"])
+    parser.add_argument("--offline-runs", type=int, default=10)
+    parser.add_argument("--no-flights", action="store_true")
     args = parser.parse_args()
+    if args.offline_runs > 0:
+        offline(args.missions, 50, args.offline_runs)
+    if args.no_flights:
+        return
     print(f"replanning at 20 Hz (deadline 50 ms), SITL cf1-2014 at {args.speed:g}x, "
           "latencies in wall ms")  # fmt: skip
     print(f"{'mission':10s} {'N':>3s} {'backend':14s} {'outcome':10s} {'acc':>4s} "

@@ -96,7 +96,8 @@ class ReplanSettings:
     Attributes:
         rate_hz: replans per vehicle second; the period is each one's deadline.
         arrival: FIXED or MIN (see the module docstring).
-        backend: "clarabel" (SOCP) or "qpsolvers" (QP, warm-started).
+        backend: a planner backend: "clarabel" (SOCP), "qoco" (the same SOCP
+            with QOCO) or "qpsolvers" (QP, warm-started).
         qp_solver: qpsolvers' solver name for the QP backend.
         blend: share of the reference-to-estimate gap closed at a switch.
         lossless_tol: largest accepted ``lossless_gap``, m/s^2.
