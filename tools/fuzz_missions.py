@@ -209,6 +209,9 @@ MUTATIONS: dict[str, Callable[[dict, random.Random], str]] = {
     "scale": _scale,
 }
 """Mutations of a parsed document: each changes ``doc`` and says what it did."""
+_WEIGHTED = (*sorted(MUTATIONS), "scale", "scale")
+"""Scaling three times as often as the others: a scaled number keeps its
+type, so more of those mutants reach the planner (exit 0, 1 or 3)."""
 
 
 def _text_mutation(text: str, rng: random.Random) -> tuple[str, str]:
@@ -269,7 +272,7 @@ def mutate(source: str, text: str, rng: random.Random, count: int = 0) -> Mutant
     for _ in range(count or rng.randint(1, 3)):
         if not _paths(doc):
             break
-        name = rng.choice(sorted(MUTATIONS))
+        name = rng.choice(_WEIGHTED)
         done.append(MUTATIONS[name](doc, rng))
     out = dumps(doc)
     if rng.random() < 0.125:
