@@ -206,10 +206,20 @@ def diagnose(
     return Diagnosis(tuple(keep), message + ".", best, solves)
 
 
+def explain_static(m: Mission) -> Diagnosis | None:
+    """The diagnosis of the conflicts of ``m`` proven without a solver, or None.
+
+    No final time is searched: a swarm's members share one tf, which is
+    not one vehicle's to change (`offboard.planning.nonconvex.swarm`).
+    """
+    conflicts = static_conflicts(m)
+    return _explain(m, conflicts, None) if conflicts else None
+
+
 def _explain(
     m: Mission,
     conflicts: list[Conflict],
-    tf_min: Callable[[Mission], float | None],
+    tf_min: Callable[[Mission], float | None] | None,
 ) -> Diagnosis:
     """The diagnosis of conflicts proven without a solver.
 
@@ -219,7 +229,8 @@ def _explain(
     deletion filter's diagnoses do; one that holds at every tf (a vehicle
     that cannot hover, a corridor that excludes the start) leaves no tf to
     search for, so none is searched (a search would try ever longer tf up
-    to absurd ones), and only those are told.
+    to absurd ones), and only those are told. Without ``tf_min`` no tf
+    is searched.
     """
     conflicts = [c for c in conflicts if not c.timed] or conflicts
     blocks = tuple(dict.fromkeys(g for c in conflicts for g in c.blocks))
@@ -233,7 +244,7 @@ def _explain(
     at = f" at tf = {m.tf:g} s" if timed else ""
     message = f"mission '{m.name}' is infeasible{at}: {parts}"
     best = None
-    if timed and m.time_mode is TimeMode.FIXED:
+    if timed and tf_min is not None and m.time_mode is TimeMode.FIXED:
         best = tf_min(m)
         if best is None:
             message += "; no final time makes it feasible"

@@ -96,6 +96,17 @@ def test_a_heavy_vehicle_is_told_it_cannot_hover_and_nothing_else(tmp_path):
     assert info.value.diagnosis.solves == 0
 
 
+def test_a_swarm_that_cannot_hover_is_told_so_per_vehicle(tmp_path):
+    """A swarm file on 0.18 N: the first vehicle named, before any solve."""
+    text = (SHIPPED_DIR / "swap4.toml").read_text()
+    text = text.replace("thrust_max = 0.279", "thrust_max = 0.18")
+    code, out = _plan_text(tmp_path, text)
+    assert code == 1 and out["status"] == "infeasible"
+    message = out["diagnosis"]["message"]
+    assert message.startswith("mission 'swap4/cf1' is infeasible: ")
+    assert "the vehicle cannot hover, at any final time" in message
+
+
 def test_thrust_min_that_lifts_the_vehicle_cannot_descend(tmp_path):
     """thrust_min tilted to 45 deg still lifts more than 0.186 N: exit 1."""
     text = BASE_TEXT.replace("thrust_min = 0.028", "thrust_min = 0.27")

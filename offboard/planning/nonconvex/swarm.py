@@ -34,6 +34,7 @@ import numpy as np
 from offboard.mission.model import Mission
 from offboard.mission.swarm import Swarm
 from offboard.planning.backends import REFERENCE
+from offboard.planning.diagnosis import explain_static
 from offboard.planning.errors import InfeasibleMission
 from offboard.planning.nonconvex.decomposed import DecomposedResult, run_decomposed
 from offboard.planning.nonconvex.keepout import Trajectory
@@ -186,6 +187,9 @@ def plan_swarm(
     scp = scp or ScpSettings()
     t0 = time.perf_counter()
     missions = list(swarm.missions)
+    for m in missions:  # what needs no solver (cannot hover, ...), per vehicle
+        if (found := explain_static(m)) is not None:
+            raise InfeasibleMission(found)
     d = swarm.min_separation_m
     ran = ("", 1)
     if method == "decomposed":
