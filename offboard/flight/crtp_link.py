@@ -21,6 +21,13 @@ the connection's progress and the packet log.
   `offboard.flight.legacy_setpoint.cflib_setpoint` of the guidance setpoint
   at the vehicle's yaw; one that cannot be converted (not finite) is not
   sent and is counted (``non_finite:setpoint``).
+- **Stray setup answers**: cflib continues its connect sequence (the log
+  and parameter TOCs: a log reset on the vehicle, which deletes the
+  runner's blocks) whenever a link-source or protocol-version answer
+  arrives (``PlatformService._callback``, cflib 0.1.34), asked for or not.
+  Once ``connected``, that continuation is replaced: a stray answer (a
+  corrupted or forged packet) is counted as ``unsolicited:platform`` and
+  changes nothing.
 - **Link loss**: cflib's ``connection_lost`` (the vehicle's socket gone:
   about 0.2 s after a kill, from the ICMP error) is `link_lost`; a vehicle
   alive but silent is the session's telemetry timeout.
@@ -148,7 +155,7 @@ class CrtpLink:
 
     def _subscribe(self) -> None:
         cf, put = self.cf, self._events.put
-        cf.connected.add_callback(lambda uri: put(("connected", time.monotonic())))
+        cf.connected.add_callback(self._on_connected)
         cf.fully_connected.add_callback(lambda uri: put(("params", time.monotonic())))
         cf.connection_failed.add_callback(lambda uri, msg: put(("failed", msg)))
         cf.connection_lost.add_callback(lambda uri, msg: put(("lost", msg)))
@@ -156,6 +163,14 @@ class CrtpLink:
         cf.packet_sent.add_callback(lambda pk: self._on_packet(SENT, pk))
 
     # ---- cflib's threads: hand over, nothing else --------------------------
+
+    def _on_connected(self, uri: str) -> None:
+        """The connect sequence is done: a stray platform answer may not restart it."""
+        self.cf.platform._callback = self._on_stray_setup  # noqa: SLF001
+        self._events.put(("connected", time.monotonic()))
+
+    def _on_stray_setup(self) -> None:
+        self._events.put(("stray_setup",))
 
     def _on_log(self, ts: int, data: dict, lc: LogConfig) -> None:
         self._events.put(("log", lc.name, ts, data))
@@ -218,6 +233,11 @@ class CrtpLink:
             self.failure = one_line(event[1])
         elif kind == "lost":
             self.lost = one_line(event[1])
+        elif kind == "stray_setup":
+            self.rejections.reject(
+                "unsolicited:platform",
+                "a link-source or protocol-version answer nobody asked for",
+            )
         elif kind == "log_error":
             self.failure = f"log block {event[1]}: {one_line(event[2])}"
 

@@ -78,12 +78,25 @@ class LogClock:
         self._last: int | None = None
 
     def seconds(self, ts_ms: int) -> float:
-        """Vehicle s since boot of ``ts_ms``, unwrapped against the last one."""
+        """Vehicle s since boot of ``ts_ms``, unwrapped against the last one `advance`d.
+
+        Nothing is remembered: a stamp must be believed before it counts
+        (a single forged stamp 2.3 h off would otherwise count a wrap and
+        put every true stamp after it 4.66 h in the future).
+        """
         ts = int(ts_ms) % TIMESTAMP_MODULO
-        if self._last is not None and ts < self._last - TIMESTAMP_MODULO // 2:
-            self._wraps += 1
+        return (ts + self._wraps_at(ts) * TIMESTAMP_MODULO) * 1e-3
+
+    def advance(self, ts_ms: int) -> None:
+        """Take ``ts_ms`` (a believed stamp) as the last one: a wrap is counted."""
+        ts = int(ts_ms) % TIMESTAMP_MODULO
+        self._wraps = self._wraps_at(ts)
         self._last = ts
-        return (ts + self._wraps * TIMESTAMP_MODULO) * 1e-3
+
+    def _wraps_at(self, ts: int) -> int:
+        if self._last is not None and ts < self._last - TIMESTAMP_MODULO // 2:
+            return self._wraps + 1
+        return self._wraps
 
 
 class CrtpTelemetry:
@@ -121,6 +134,7 @@ class CrtpTelemetry:
         t = self._log_clock.seconds(ts_ms)
         if not self._believable(block, t):
             return False
+        self._log_clock.advance(ts_ms)
         handled = (
             self._estimate(t, values)
             if block == ESTIMATE_BLOCK

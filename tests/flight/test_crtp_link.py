@@ -141,7 +141,25 @@ def test_unbelievable_samples_are_counted_and_change_nothing(link):
 def test_log_timestamps_unwrap_after_their_u24_ms():
     clock = LogClock()
     assert clock.seconds(TIMESTAMP_MODULO - 10) == pytest.approx(16777.206)
+    clock.advance(TIMESTAMP_MODULO - 10)
     assert clock.seconds(5) == pytest.approx(16777.221)  # wrapped once
+    clock.advance(5)
+    assert clock.seconds(15) == pytest.approx(16777.231)
+
+
+def test_one_forged_stamp_does_not_shift_the_clock(link):
+    """A stamp half the u24 range off is refused and counts no wrap."""
+    for k in range(10):
+        push(link, ESTIMATE_BLOCK, 1000 + 10 * k, estimate())
+    push(link, ESTIMATE_BLOCK, 1100 + TIMESTAMP_MODULO // 2 + 5, estimate())
+    for k in range(10):
+        push(link, ESTIMATE_BLOCK, 1100 + 10 * k, estimate())
+    push(link, ESTIMATE_BLOCK, 1 << 23, estimate())  # a wrap, were it believed
+    push(link, ESTIMATE_BLOCK, 1200, estimate())
+    link.receive(0.0)
+    assert link.rejected()["input"] == {"time_jump:estimate": 2}
+    assert link.telemetry.samples[ESTIMATE_BLOCK] == 21
+    assert link.state.last_telemetry_t == pytest.approx(1.2)
 
 
 def test_a_lost_or_failed_connection_is_said_in_one_line(link):
@@ -182,3 +200,25 @@ def test_a_setpoint_that_cannot_be_sent_is_counted_not_sent(link):
     link.send_setpoint(0.0, nan)
     assert link.setpoints_sent == 0
     assert link.rejected()["input"] == {"non_finite:setpoint": 1}
+
+
+def test_a_stray_link_source_answer_does_not_restart_cflibs_setup(link):
+    """A link-source answer makes cflib re-read the TOCs (a log reset on the vehicle).
+
+    Once connected, the runner's link takes that continuation: counted, no
+    packet sent (the vehicle's log blocks stay).
+    """
+    sent: list[CRTPPacket] = []
+    link.cf.send_packet = lambda pk, *a, **k: sent.append(pk)
+    try:
+        link.cf.connected.call(URI)  # as cflib's connect does (starts its pings)
+        stray = CRTPPacket(0xF1, b"not the magic")  # LINKCTRL, channel SOURCE
+        for cb in [c for c in link.cf.incoming.cb if c.port == stray.port]:
+            if cb.channel == (stray.channel & cb.channel_mask):
+                cb.callback(stray)
+        link.receive(0.0)
+    finally:
+        link.cf.link_statistics.stop()
+    sent = [pk for pk in sent if pk.port != stray.port]  # the pings
+    assert link.rejected()["input"] == {"unsolicited:platform": 1}
+    assert sent == []  # no TOC fetch, no log reset
