@@ -27,6 +27,7 @@ PROFILES = ("cf1-2014", "cf21")
 SEEDS = range(6)
 TOL = 1e-6
 ROOM = (np.array([-2.5, -2.5, 0.0]), np.array([2.5, 2.5, 3.0]))
+SOCP_BACKENDS = [name for name, b in BACKENDS.items() if b.socp]
 
 
 def limits(profile: str, tilt_deg: float, jerk: float = np.inf) -> VehicleLimits:
@@ -144,32 +145,32 @@ def check_oracle(m: Mission, p: offboard.Plan, ref) -> None:
     np.testing.assert_allclose(np.linalg.norm(p.accel, axis=1), p.sigma, atol=TOL)
 
 
-@pytest.mark.parametrize("backend", ["clarabel", "qoco"])
 @pytest.mark.parametrize("profile", PROFILES)
 @pytest.mark.parametrize("seed", SEEDS)
-def test_every_socp_backend_matches_cvxpy(backend, profile, seed):
+def test_every_socp_backend_matches_cvxpy(profile, seed):
     """Generated missions, each backend through the cache: CVXPY's verdict and optimum.
 
-    The mission is planned twice and then at a new tf, so the second and
-    third solves are data updates of the kept solver.
+    The mission is planned twice and then at a new tf by each backend, so
+    the later solves are data updates of the kept solvers.
     """
-    s = offboard.PlannerSettings(backend=backend)
     base = generated(seed, profile)
-    for m in (base, base, base.with_tf(1.1 * base.tf)):
+    for m in (base, base.with_tf(1.1 * base.tf)):
         ref = solve_vectorised(m)
-        if ref.status == "infeasible":
-            with pytest.raises(offboard.InfeasibleMission):
-                offboard.plan(m, s, diagnose=False)
-            continue
-        assert ref.status == "optimal"
-        p = offboard.plan(m, s)
-        assert p.stats.backend == backend
-        check_oracle(m, p, ref)
+        for backend in SOCP_BACKENDS:
+            s = offboard.PlannerSettings(backend=backend)
+            for _ in range(2 if m is base else 1):
+                if ref.status == "infeasible":
+                    with pytest.raises(offboard.InfeasibleMission):
+                        offboard.plan(m, s, diagnose=False)
+                    continue
+                assert ref.status == "optimal"
+                p = offboard.plan(m, s)
+                assert p.stats.backend == backend
+                check_oracle(m, p, ref)
 
 
-@pytest.mark.parametrize("backend", ["clarabel", "qoco"])
 @pytest.mark.parametrize("name", ["table_4_1", "table_4_2", "table_4_3"])
-def test_shipped_missions_with_a_jerk_limit_match_the_loop_oracle(backend, name):
+def test_shipped_missions_with_a_jerk_limit_match_the_loop_oracle(name):
     """Thrust-rate cones too (CVXPY's loop form has them), on each backend."""
     base = offboard.load_mission(name).with_steps(30)
     m = dataclasses.replace(
@@ -177,10 +178,10 @@ def test_shipped_missions_with_a_jerk_limit_match_the_loop_oracle(backend, name)
     )
     ref = solve_loop(m)
     assert ref.status == "optimal"
-    for _ in range(2):  # the second solve reuses the structure and solver
-        check_oracle(
-            m, offboard.plan(m, offboard.PlannerSettings(backend=backend)), ref
-        )
+    for backend in SOCP_BACKENDS:
+        s = offboard.PlannerSettings(backend=backend)
+        for _ in range(2):  # the second solve reuses the structure and solver
+            check_oracle(m, offboard.plan(m, s), ref)
 
 
 def test_kept_solvers_give_the_one_off_solution():
