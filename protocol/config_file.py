@@ -33,6 +33,7 @@ else; it knows no file format, only TOML's types.
 from __future__ import annotations
 
 import math
+import os
 import re
 import tomllib
 from collections.abc import Iterable
@@ -128,8 +129,7 @@ def read_toml(
     """
     source = str(path)
     try:
-        with open(path, "rb") as f:
-            data = f.read(max_bytes + 1)
+        data = _read_at_most(path, max_bytes + 1)
     except OSError as exc:
         raise error("(file)", exc.strerror, "a readable file", source) from None
     if len(data) > max_bytes:
@@ -166,6 +166,23 @@ def read_toml(
             source,
         )
     return doc
+
+
+def _read_at_most(path: str | Path, size: int) -> bytes:
+    """Up to ``size`` bytes of the file at ``path``, never waiting for a writer.
+
+    Opened non-blocking, so a named pipe nobody writes to reads as empty
+    instead of blocking the command forever; then read blocking, so a pipe
+    that has a writer is read to its end.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        os.set_blocking(fd, True)
+    except OSError:
+        os.close(fd)
+        raise
+    with os.fdopen(fd, "rb") as f:
+        return f.read(size)
 
 
 def value_nesting(text: str) -> tuple[int, str]:

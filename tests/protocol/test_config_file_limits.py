@@ -9,6 +9,7 @@ quotes and escapes.
 
 import json
 import math
+import os
 import sys
 import tomllib
 
@@ -146,6 +147,18 @@ def test_size_limit_reads_at_most_one_byte_more(tmp_path):
 def test_an_endless_device_is_refused_not_read_forever():
     with pytest.raises(InputError, match="more than 1048576 bytes"):
         read_toml("/dev/zero")
+
+
+def test_a_pipe_nobody_writes_to_reads_as_empty_instead_of_blocking(tmp_path):
+    fifo = tmp_path / "m.toml"
+    os.mkfifo(fifo)
+    assert read_toml(fifo) == {}  # a mission reader then asks for its sections
+
+
+def test_a_directory_is_an_unreadable_file(tmp_path):
+    with pytest.raises(InputError) as info:
+        read_toml(tmp_path)
+    assert info.value.key == "(file)" and "a readable file" in str(info.value)
 
 
 def test_long_values_are_shortened_in_messages():
