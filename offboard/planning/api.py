@@ -2,7 +2,8 @@
 
 A mission with keep-out obstacles is non-convex and is planned by
 sequential convex programming (`nonconvex.scp`); any other mission is
-planned directly (`convex`): formulate, solve, check, and search tf.
+planned directly (`convex`): formulate, solve, check, and search tf, the
+program's structure kept per mission shape (`parametric`, docs/planner.md).
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ def plan(
 
     Raises:
         InfeasibleMission: no plan exists; ``.diagnosis`` says why.
-        SolverFailed: the solver stopped without an answer.
+        SolverFailed: the solver stopped without an answer; for the SOCP
+            backends a `trouble.NumericalTrouble` (also on the data rescaled
+            to unit order), whose message names the data's conditioning.
     """
     if mission.obstacles:  # keep-outs are non-convex: sequential convex programming
         return scp.plan(mission, settings)
