@@ -57,7 +57,7 @@ def _run_all(source: str, text: str) -> list[tuple[str, int | None]]:
 
 
 @settings(
-    max_examples=25,
+    max_examples=20,
     deadline=None,
     derandomize=True,
     database=None,

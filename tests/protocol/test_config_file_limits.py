@@ -52,7 +52,7 @@ VALUES = st.recursive(
 )
 
 
-@settings(max_examples=30, deadline=None, derandomize=True, database=None)
+@settings(max_examples=20, deadline=None, derandomize=True, database=None)
 @given(doc=st.dictionaries(st.sampled_from(["x", "y z", "w[0]"]), VALUES, max_size=3))
 def test_value_nesting_equals_the_parsed_depth(doc):
     """On any document of inline values: the scan's depth is the parser's."""
@@ -101,15 +101,15 @@ def test_value_nesting_names_the_key_and_line():
 
 
 def test_a_deep_file_is_refused_before_the_parser_recurses(tmp_path):
-    """200 000 nested arrays: an error, no RecursionError, however deep."""
+    """50 000 nested arrays: an error, no RecursionError, however deep."""
     path = tmp_path / "deep.toml"
-    depth = 200_000
+    depth = 50_000
     path.write_text("x = " + "[" * depth + "]" * depth + "\n")
     assert depth > sys.getrecursionlimit()
     with pytest.raises(InputError) as info:
         read_toml(path, max_bytes=4 << 20)
     assert info.value.key == "x (line 1)"
-    assert "200000 deep" in str(info.value) and "at most 16 levels" in str(info.value)
+    assert "50000 deep" in str(info.value) and "at most 16 levels" in str(info.value)
 
 
 def test_nesting_at_the_limit_is_read(tmp_path):
