@@ -4,11 +4,14 @@
         [--method stacked|prioritized] [--profile NAME] [--rate HZ]
         [--sysid N ...] [--tlog-dir DIR] [--record DIR] [--json]
 
-One ``--connect`` URL per vehicle in the swarm file's order; a single URL
-for M vehicles means its port + k - 1 for vehicle k (the convention of
-``sitl --vehicles M``). Progress goes to stderr, the summary to stdout.
-Exit codes: 0 every vehicle completed, 130 interrupted (all landed first),
-1 any other outcome, 2 bad input.
+One ``--connect`` URL per vehicle in the swarm file's order, MAVLink
+(``udpin:``/``udpout:``) or CRTP through cflib (``udp://HOST:PORT``,
+``radio://...``: one link per vehicle); a single URL for M vehicles means
+its port + k - 1 for vehicle k (the convention of ``sitl --vehicles M``
+and of its CRTP ports, CrazySim's 19850 + k; a radio URI names one
+Crazyflie, so a swarm of radios gives one each). Progress goes to stderr,
+the summary to stdout. Exit codes: 0 every vehicle completed, 130
+interrupted (all landed first), 1 any other outcome, 2 bad input.
 """
 
 from __future__ import annotations
@@ -20,13 +23,13 @@ import threading
 from pathlib import Path
 
 from offboard.cli.common import EXIT_BAD_INPUT, EXIT_INFEASIBLE, stop_on_signals
+from offboard.flight.link_choice import count_up
 from offboard.guidance.thrust_map import thrust_map_names
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm
 from offboard.planning import InfeasibleMission
 from offboard.swarm.runner import SwarmConfig, SwarmFlight
 from protocol.errors import ProtocolError
-from protocol.link import parse_udp_url
 
 
 def add_swarm_parser(sub) -> None:
@@ -46,10 +49,13 @@ def add_swarm_parser(sub) -> None:
 
 
 def connect_urls(urls: list[str], m: int) -> tuple[str, ...]:
-    """One URL per vehicle: as given, or one base URL counted up."""
+    """One URL per vehicle: as given, or one base URL counted up.
+
+    Raises:
+        ProtocolError: a bad URL, or one radio URI for several vehicles.
+    """
     if len(urls) == 1 and m > 1:
-        u = parse_udp_url(urls[0])
-        return tuple(f"{u.mode}:{u.host}:{u.port + k}" for k in range(m))
+        return tuple(count_up(urls[0], k) for k in range(m))
     return tuple(urls)
 
 

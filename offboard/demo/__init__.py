@@ -28,9 +28,7 @@ def run_demo(
 ) -> tuple[Outcome, list[Path]]:
     """Fly ``mission`` (or a swarm file) on a fresh SITL; the outcome and the files."""
     if is_swarm_file(mission):
-        if link is not LinkKind.MAVLINK:
-            raise ValueError(f"--link {link.value}: swarm demos fly over MAVLink only")
-        return run_swarm_demo(out, mission, speed, progress, stop)
+        return run_swarm_demo(out, mission, speed, progress, stop, link)
     return run_single_demo(out, mission, speed, progress, stop, link)
 
 

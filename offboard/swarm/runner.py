@@ -5,8 +5,9 @@ the runner's thrust, tilt and jerk margins on every member), then one
 `Runner` per vehicle flies its vehicle in its own process (forked, so the
 M setpoint loops do not share one interpreter lock: four loops in threads
 of one process reach about 80 of 100 setpoints/s on 2 cores), on its own
-link (one ``--connect`` URL per vehicle) with its own setpoint stream,
-given its member's mission and the jointly planned mission plan instead
+link (one ``--connect`` URL per vehicle: MAVLink, or CRTP through cflib,
+``udp://HOST:PORT`` or a ``radio://`` URI each) with its own setpoint
+stream, given its member's mission and the jointly planned mission plan instead
 of planning alone (`offboard.flight.member.SwarmMember`). This process
 supervises them.
 
@@ -19,9 +20,10 @@ Faults: when one vehicle's flight ends with any outcome but COMPLETED
 (a fault, a rejected arm, a lost link) while others fly, every other
 runner is interrupted, which makes it plan and fly a landing from where it
 is and disarm; the failed vehicle's own failsafe lands it (the runner sent
-NAV_LAND). The same happens when the swarm has not assembled at the start
-within ``start_timeout_s`` (wall s), and on Ctrl-C. The straight-down
-landings of an interrupted swarm are not deconflicted.
+NAV_LAND; over CRTP the Crazyflie's setpoint watchdog: level, then cut).
+The same happens when the swarm has not assembled at the start within
+``start_timeout_s`` (wall s), and on Ctrl-C. The straight-down landings of
+an interrupted swarm are not deconflicted.
 
 The summary has one ordinary flight summary per vehicle and the swarm's:
 the closest approach of any two vehicles in flight (`offboard.swarm.separation`)
@@ -42,6 +44,8 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.link import LinkKind
+from offboard.flight.link_choice import link_kind
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import Outcome
 from offboard.flight.runner import Runner
@@ -57,6 +61,8 @@ from offboard.swarm.summary import MissingFlight, SwarmSummary, VehicleResult
 
 SUPERVISE_S = 0.05
 """How often the supervisor looks at the runners, wall s."""
+PACKET_LOG_SUFFIX = {LinkKind.MAVLINK: ".tlog", LinkKind.CRTP: ".crtplog"}
+"""A vehicle's packet log in ``tlog_dir``: ``<name>.tlog`` or ``<name>.crtplog``."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,7 @@ class SwarmConfig:
     sysids: tuple[int, ...] | None = None
     rate_hz: float = 100.0
     tlog_dir: Path | None = None
+    """Write each vehicle's packet log here (`packet_log_name`)."""
     record_dir: Path | None = None
     """Write ``flight-<name>.rrd`` per vehicle (the single-flight layout) and
     ``swarm.rrd`` (every vehicle under ``/vehicles/<name>``) here."""
@@ -82,6 +89,11 @@ class SwarmConfig:
     """Wall s from the start of the flight until all must hover at their starts."""
     fly: dict | None = None
     """Further `FlyConfig` fields for every vehicle (e.g. ``hold_s``)."""
+
+
+def packet_log_name(name: str, connect: str) -> str:
+    """The file name of vehicle ``name``'s packet log, by its link's protocol."""
+    return name + PACKET_LOG_SUFFIX[link_kind(connect)]
 
 
 def plan_flown_swarm(
@@ -171,7 +183,9 @@ class SwarmFlight:
             base,
             connect=c.connect[k],
             sysid=c.sysids[k] if c.sysids else None,
-            tlog=c.tlog_dir / f"{name}.tlog" if c.tlog_dir else None,
+            tlog=c.tlog_dir / packet_log_name(name, c.connect[k])
+            if c.tlog_dir
+            else None,
         )
         member = SwarmMember(
             name, self.swarm.missions[k], plan, self.gate, self.tracks.add
@@ -200,7 +214,9 @@ class SwarmFlight:
                                 name=f"runner-{name}", daemon=True)  # fmt: skip
             child.start()
             theirs.close()
-            r.link.close()  # our copy; the child flies on its own
+            if r.vehicle.kind is LinkKind.MAVLINK:
+                r.link.close()  # our copy of the socket; the child flies on its own
+            # over CRTP nothing is open before the child's connect
             children[name] = (child, ours)
         started = time.monotonic()
         reason = ""
