@@ -177,7 +177,6 @@ def viewer_session(path: str | Path) -> Iterator[ViewerSession]:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
-        shutil.copy(log_path, Path(tempfile.gettempdir()) / "rerun-viewer-last.log")
         shutil.rmtree(home, ignore_errors=True)
 
 
