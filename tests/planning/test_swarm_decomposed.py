@@ -260,3 +260,20 @@ def test_a_process_pool_gives_the_inline_plan_and_stops_its_workers():
     assert dense_separation(pooled.plans) >= swarm.min_separation_m
     # the pool is shut down with the plan: no worker outlives it
     assert not multiprocessing.active_children()
+
+
+@pytest.mark.flight
+def test_a_dask_cluster_by_address_gives_the_inline_plan():
+    distributed = pytest.importorskip("distributed")  # the [cluster] extra
+    swarm = generated_swarm(5, 5, "cf21", True)
+    inline = plan_swarm(swarm, executor="inline")
+    # a real scheduler and two workers, reached by address; in this process
+    # (worker processes would leave multiprocessing's resource tracker behind)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        remote = plan_swarm(swarm, executor=cluster.scheduler_address)
+    assert remote.executor == "dask" and remote.workers == 2
+    assert remote.converged and remote.iterations == inline.iterations
+    for a, b in zip(inline.plans, remote.plans, strict=True):
+        np.testing.assert_allclose(a.position, b.position, atol=1e-9)

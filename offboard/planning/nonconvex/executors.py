@@ -14,8 +14,12 @@ by itself:
   workspace (no process is started: what the unit tests use).
 - ``"inline"``: in this thread, one task after the other.
 - ``"auto"`` (the default): "process" for swarms of at least
-  `PROCESS_FROM` vehicles on a machine with more than one core, else
-  "inline" (a handful of subproblems take less than starting workers).
+  `PROCESS_FROM` vehicles when the machine has a core to spare besides
+  this process (1-minute load average at most cores - 1), else "inline":
+  a handful of subproblems take less than starting workers, and on a busy
+  machine the workers only take turns (``tools/bench_swarm.py`` on 2
+  shared cores: the pool no faster than inline). The plan is the same
+  either way; only the time differs.
 - an address ``"tcp://host:port"`` or ``"dask://host:port"``: a Dask
   ``distributed`` cluster (the optional ``[cluster]`` extra), through
   ``Client.get_executor()``, the same `concurrent.futures` interface; the
@@ -44,8 +48,17 @@ from offboard.planning.nonconvex.vehicle_program import (
 EXECUTORS = ("auto", "process", "thread", "inline")
 """The named executors (an address selects a Dask cluster)."""
 
-PROCESS_FROM = 8
+PROCESS_FROM = 16
 """``"auto"`` uses worker processes from this many vehicles up."""
+
+
+def spare_cores() -> float:
+    """Cores idle besides this process's, by the 1-minute load average."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # not available: assume none to spare
+        return 0.0
+    return cores() - 1 - load
 
 
 def cores() -> int:
@@ -83,7 +96,7 @@ class SubproblemPool:
         kind = executor
         if executor == "auto":
             many = len(missions) >= PROCESS_FROM and cores() > 1
-            kind = "process" if many else "inline"
+            kind = "process" if many and spare_cores() >= 0 else "inline"
         if kind == "process":
             self._start_processes()
         elif kind == "thread":
@@ -126,9 +139,9 @@ class SubproblemPool:
         client = Client(address.replace("dask://", "tcp://"))
         self._client = client
         self.workers = max(1, sum(client.nthreads().values()))
-        shared = client.scatter(self.missions, broadcast=True)
-        self._executor = client.get_executor()
-        self._shared = shared
+        # one future for the whole tuple, on every worker
+        self._shared = client.scatter([self.missions], broadcast=True)[0]
+        self._executor = client.get_executor(pure=False)
 
     def _inline(self, batch: list[Task]) -> list[Outcome]:
         return solve_tasks(batch, self._workspace)

@@ -2,25 +2,31 @@
 
 About the reference trajectories (the last accepted iterate), the joint
 linearisation of a vehicle pair is, per interval near the pair and on both
-of its nodes (`keepout.pair_rows`, bulge included),
+of its nodes (the normal ``n`` of `keepout.pair_rows`),
 
-    n . (r_i - r_j) >= D,    D = d_min + margin + |a_i - a_j| dt^2 / 8.
+    n . (r_i - r_j) >= D + b_i + b_j,    D = d_min + margin,
 
-The decomposition splits it in two rows that add up to it: with the
-reference's gap ``g = D - n . (r_i,ref - r_j,ref)``, vehicle i takes
+with ``b = |u + g| dt^2 / 8`` each vehicle's own ZOH bulge on that
+interval (a variable of its subproblem, `vehicle_program.Rows`; ``b_i +
+b_j`` is at least the relative bulge, so the whole continuous path keeps
+``D``). The decomposition splits it into two rows that add up to it:
+with the reference's gap ``gap = D + b_i,ref + b_j,ref - n . (r_i,ref -
+r_j,ref)``, vehicle i takes
 
-    n . r_i >= n . r_i,ref + g / 2      (offset (D + n . (r_i + r_j)_ref) / 2)
+    n . r_i - b_i >= n . r_i,ref - b_i,ref + gap / 2
 
-and vehicle j the mirror row ``-n . r_j >= -n . r_j,ref + g / 2``. Each
-vehicle then solves its own SOCP against fixed rows, and any pair of
-solutions satisfying their rows satisfies the joint row: the vehicles move
-in parallel and the pair still keeps its linearised separation. A gap one
-vehicle cannot close (a wall behind it) is left as slack, and the next
-iteration splits what remains again, so it closes geometrically.
+and vehicle j the mirror row ``-n . r_j - b_j >= -n . r_j,ref - b_j,ref +
+gap / 2``. Each vehicle then solves its own SOCP against fixed rows, and
+any two solutions satisfying their rows satisfy the joint row: the
+vehicles move in parallel and the pair still keeps its linearised
+separation. A gap one vehicle cannot close (a wall behind it) is left as
+slack, and the next iteration splits what remains again, so it closes
+geometrically.
 
 Only pairs within reach get rows: those whose reference chords come within
 ``D`` plus the two trust regions' reach (``sqrt(3)`` times each per-axis
-radius). Obstacles are the vehicle's own (`keepout.obstacle_rows`).
+radius). Obstacles are the vehicle's own (`keepout.obstacle_rows`, their
+bulge made the solution's own the same way).
 """
 
 from __future__ import annotations

@@ -6,8 +6,10 @@ once and split into its zero, nonnegative and second-order-cone rows. Each
 SCP iteration adds, as nonnegative rows:
 
 - the vehicle's share of its keep-out half-spaces (obstacles and the
-  neighbours' separation, `offboard.planning.nonconvex.shares`), softened
-  by one slack per keep-out interval charged ``slack_weight`` per metre;
+  neighbours' separation, `offboard.planning.nonconvex.shares`), each
+  pushed out by the solution's own ZOH bulge on its interval (one
+  second-order cone per interval, `Rows`) and softened by one slack per
+  keep-out interval charged ``slack_weight`` per metre;
 - a per-axis trust region ``|r_k - r_k,ref| <= radius`` at the interior
   nodes (none when ``radius`` is inf: the first, free solve);
 - the slacks' signs.
