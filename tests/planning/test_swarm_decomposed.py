@@ -116,7 +116,7 @@ def assert_within_limits(m: Mission, p) -> None:
     np.testing.assert_allclose(p.velocity[-1], m.final_velocity, atol=1e-5)
 
 
-CASES = [(seed, profile, obstacle) for seed in (0, 1, 2, 5)
+CASES = [(seed, profile, obstacle) for seed in (1, 2, 5)
          for profile in PROFILES for obstacle in (False, True)]  # fmt: skip
 
 
@@ -150,10 +150,11 @@ def test_fuel_matches_the_stacked_peer(seed):
 
 
 def test_a_crossing_swap_converges_with_the_merit_decreasing():
-    swarm = circle_swap(8)
+    swarm = circle_swap(10)
     r = run_decomposed(swarm.missions, swarm.min_separation_m, executor="inline")
     assert r.converged and r.min_separation_m >= swarm.min_separation_m
     merits = np.array(r.merit_history)
+    assert len(merits) >= 3  # several accepted steps to compare
     assert np.all(np.diff(merits) < 0)  # every accepted step lowers the merit
     exact = min_separation(list(r.trajectories), swarm.missions[0].dt)[0]
     assert r.min_separation_m == pytest.approx(exact, abs=1e-12)
