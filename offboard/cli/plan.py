@@ -35,6 +35,7 @@ from offboard.planning import (
     plan,
     plan_swarm,
 )
+from offboard.planning.backends import BACKENDS
 from offboard.planning.nonconvex.swarm import DEFAULT_METHOD
 from offboard.planning.progress import (
     SLOW_S,
@@ -51,7 +52,7 @@ def add_plan_parser(sub) -> None:
         "mission",
         help=f"mission file or shipped name ({', '.join(shipped_missions())})",
     )
-    p.add_argument("--backend", choices=("clarabel", "qpsolvers"), default="clarabel")
+    p.add_argument("--backend", choices=tuple(BACKENDS), default="clarabel")
     p.add_argument("--qp-solver", default="clarabel", help="qpsolvers solver name")
     p.add_argument("--facets", type=int, default=8, help="QP azimuth facets")
     p.add_argument("--steps", type=int, help="override [time].steps")

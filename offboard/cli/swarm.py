@@ -22,12 +22,17 @@ import sys
 import threading
 from pathlib import Path
 
-from offboard.cli.common import EXIT_BAD_INPUT, EXIT_INFEASIBLE, stop_on_signals
+from offboard.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_INFEASIBLE,
+    EXIT_SOLVER,
+    stop_on_signals,
+)
 from offboard.flight.link_choice import count_up
 from offboard.guidance.thrust_map import thrust_map_names
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm
-from offboard.planning import InfeasibleMission
+from offboard.planning import InfeasibleMission, SolverFailed
 from offboard.swarm.runner import SwarmConfig, SwarmFlight
 from protocol.errors import ProtocolError
 
@@ -79,6 +84,9 @@ def run_swarm(args: argparse.Namespace) -> int:
     except InfeasibleMission as exc:
         print(f"offboard: swarm infeasible: {exc}", file=sys.stderr)
         return EXIT_INFEASIBLE
+    except SolverFailed as exc:
+        print(f"offboard: swarm plan failed: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
     stop_on_signals(stop)
     summary = flight.run()
     if args.json:

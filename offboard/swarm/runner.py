@@ -54,6 +54,7 @@ from offboard.mission.model import MissionError
 from offboard.mission.swarm import Swarm
 from offboard.mission.swarm_file import load_swarm
 from offboard.planning import Plan, PlannerSettings, plan_swarm
+from offboard.planning.progress import announce_if_slow, swarm_line
 from offboard.recording import FlightRecorder, record_swarm
 from offboard.swarm.separation import SwarmPaths, Tracks, separation, swarm_paths
 from offboard.swarm.start_gate import StartGate
@@ -97,13 +98,18 @@ def packet_log_name(name: str, connect: str) -> str:
 
 
 def plan_flown_swarm(
-    swarm: Swarm, config: SwarmConfig, fly: FlyConfig
+    swarm: Swarm,
+    config: SwarmConfig,
+    fly: FlyConfig,
+    progress: Callable[[str], None] = lambda _text: None,
 ) -> tuple[tuple[Plan, ...], dict[str, object]]:
     """The joint plan of ``swarm`` with the runner's margins; plans and a summary.
 
-    Every member gets the runner's thrust, tilt and jerk margins (as a single
-    flight does, `offboard.flight_plan.with_margins`), and the separation
-    is planned ``config.separation_margin_m`` wider than required.
+    A plan that takes longer than `offboard.planning.progress.SLOW_S` says
+    so on ``progress``. Every member gets the runner's thrust, tilt and jerk
+    margins (as a single flight does, `offboard.flight_plan.with_margins`),
+    and the separation is planned ``config.separation_margin_m`` wider than
+    required.
     """
     tilt = math.radians(fly.tilt_margin_deg)
     flown = dataclasses.replace(
@@ -115,7 +121,8 @@ def plan_flown_swarm(
         ),
     )
     started = time.perf_counter()
-    joint = plan_swarm(flown, PlannerSettings(), method=config.method)
+    with announce_if_slow(swarm_line(flown, config.method), progress):
+        joint = plan_swarm(flown, PlannerSettings(), method=config.method)
     info = {
         "method": config.method,
         "iterations": joint.iterations,
@@ -161,7 +168,9 @@ class SwarmFlight:
                          rate_hz=config.rate_hz, **(config.fly or {}))  # fmt: skip
         self.plan_info: dict[str, object] = {"method": "given"}
         if plans is None:
-            plans, self.plan_info = plan_flown_swarm(self.swarm, config, base)
+            plans, self.plan_info = plan_flown_swarm(
+                self.swarm, config, base, self.progress
+            )
         self.plans = tuple(plans)
         if config.tlog_dir is not None:
             config.tlog_dir.mkdir(parents=True, exist_ok=True)
