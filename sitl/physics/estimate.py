@@ -16,6 +16,13 @@ vehicle's own position (the MAVLink telemetry, `sitl.px4.telemetry`, and
 any other protocol the emulator speaks) reads it from one `StateEstimate`,
 so they all report the same belief. World frame (z up), SI units,
 vehicle seconds.
+
+External positions (a lab's motion capture sent to a Crazyflie over CRTP,
+``extpos``) are fused by `StateEstimate.fuse_external`: each one moves an
+offset of the estimate from the truth a fraction `EXTPOS_GAIN` of the way
+toward it (a Kalman filter trusting a 1 cm external position), so the
+estimate follows what it is told; the offset is kept when they stop (dead
+reckoning keeps its error).
 """
 
 from __future__ import annotations
@@ -29,6 +36,9 @@ Vector = tuple[float, float, float]
 
 MAX_LATENCY_S = 1.0
 """Largest latency the estimate keeps history for, s."""
+EXTPOS_GAIN = 0.2
+"""Fraction of an external position's innovation taken per sample (about a
+50 ms time constant at 100 Hz)."""
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,9 @@ class StateEstimate:
         # its own stream of noise: the mocap's (seeded alike) stays as it was
         self._rng = random.Random(None if seed is None else f"estimate-{seed}")
         self._history: deque[tuple[float, Vector, Vector]] = deque()
+        self._offset_world: Vector = (0.0, 0.0, 0.0)
+        self.external_fused = 0
+        """External positions fused (`fuse_external`)."""
 
     def observe(self, t: float, position_world: Vector, velocity_world: Vector) -> None:
         """The true state at vehicle time ``t`` (s), after a physics pass."""
@@ -100,10 +113,27 @@ class StateEstimate:
             raise RuntimeError("state estimate: no state observed yet")
         t_sample = max(0.0, t - self.config.latency_s)
         position, velocity = self._interpolate(t_sample)
+        position = _add(position, self._offset_world)
         sigma = self.config.noise_m
         if sigma > 0.0:
             position = tuple(p + self._rng.gauss(0.0, sigma) for p in position)  # type: ignore[assignment]
         return EstimateSample(t_sample, position, velocity)
+
+    def fuse_external(self, t: float, position_world: Vector) -> None:
+        """Pull the estimate toward an external position received at ``t`` (s).
+
+        ``position_world`` (m, world, z up) is compared with what the
+        estimate believes now (without its noise); the offset moves
+        `EXTPOS_GAIN` of the difference. Ignored before any state.
+        """
+        if not self._history:
+            return
+        believed, _ = self._interpolate(max(0.0, t - self.config.latency_s))
+        believed = _add(believed, self._offset_world)
+        innovation = tuple(z - b for z, b in zip(position_world, believed, strict=True))
+        step = tuple(EXTPOS_GAIN * d for d in innovation)
+        self._offset_world = _add(self._offset_world, step)  # type: ignore[arg-type]
+        self.external_fused += 1
 
     def _interpolate(self, t: float) -> tuple[Vector, Vector]:
         """The state at ``t``, linear between the two passes around it."""
@@ -128,6 +158,11 @@ def _lerp(a: Vector, b: Vector, w: float) -> Vector:
         a[1] + w * (b[1] - a[1]),
         a[2] + w * (b[2] - a[2]),
     )
+
+
+def _add(a: Vector, b: Vector) -> Vector:
+    """``a + b``, per component."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def add_estimate_arguments(p) -> None:
