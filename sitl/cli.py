@@ -7,6 +7,7 @@
          [--no-mocap] [--estimate-noise M] [--estimate-latency S]
                                                (sitl.physics.estimate)
          [--crtp udp:HOST:PORT]   (CRTP too, sitl.crtp; --link none: CRTP only)
+         [--mocap-out udpout:HOST:PORT]   (the mocap's ODOMETRY on its own socket)
          [--ideal | --realistic | --realism EFFECT,...] [--battery-soc S]
                                                (sitl.physics.realism)
 
@@ -64,6 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=1.0,
         help="vehicle time runs K times faster than wall time",
     )
+    p.add_argument(
+        "--mocap-out",
+        metavar="udpout:HOST:PORT",
+        help="send the motion capture (ODOMETRY of the mocap component only) "
+        "there instead of on --link, as a lab's mocap streams to the offboard "
+        "computer (with --link none: a Crazyflie in a mocap lab)",
+    )
     p.add_argument("--mocap-rate", type=float, default=100.0, help="Hz")
     p.add_argument("--mocap-noise", type=float, default=0.001, help="m, per axis")
     p.add_argument("--mocap-latency", type=float, default=0.0, help="s")
@@ -111,6 +119,8 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         raise ValueError(f"--start {a.start}: expected X Y Z")
     if a.link == NONE_URL and not a.crtp:
         raise ValueError("--link none: expected --crtp (the vehicle must speak)")
+    if a.mocap_out is not None:
+        check_mocap_out(a)
     return SitlConfig(
         profile=a.profile,
         link=a.link,
@@ -136,7 +146,20 @@ def config_from_args(a: argparse.Namespace) -> SitlConfig:
         crtp=a.crtp,
         realism=realism_from_args(a),
         battery_soc=a.battery_soc,
+        mocap_out=a.mocap_out,
     )
+
+
+def check_mocap_out(a: argparse.Namespace) -> None:
+    """``--mocap-out``: a ``udpout:`` URL, with motion capture on, one vehicle.
+
+    Raises:
+        ValueError: naming the flag, its value and what was expected.
+    """
+    if not str(a.mocap_out).startswith("udpout:"):
+        raise ValueError(f"--mocap-out {a.mocap_out!r}: expected udpout:HOST:PORT")
+    if a.no_mocap:
+        raise ValueError("--mocap-out with --no-mocap: expected one of them")
 
 
 def with_crtp(config: FleetConfig, a: argparse.Namespace) -> FleetConfig:
@@ -157,6 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.vehicles > 1:
+            if args.mocap_out is not None:
+                raise ValueError("--mocap-out: expected one vehicle (--vehicles 1)")
             config = with_own_estimate(fleet_config_from_args(args), args)
             sitl = Fleet(with_crtp(config, args))
         else:

@@ -133,7 +133,8 @@ class _Member:
         if config.crtp is not None:
             url = offset_url(config.crtp, index)
             self.crtp = CrtpEndpoint(url, v, self.estimate.at,
-                                     owns_motors=not self.speaks_mavlink)  # fmt: skip
+                                     owns_motors=not self.speaks_mavlink,
+                                     fuse=self.estimate.fuse_external)  # fmt: skip
 
     def send(self, out: list[Outgoing]) -> None:
         for o in out:

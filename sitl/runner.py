@@ -16,7 +16,12 @@ With ``crtp`` the vehicle also speaks CRTP on its own UDP port
 (`sitl.crtp.endpoint`): the loop waits on both sockets, and stops stepping
 for every log sample due. With ``link = "none"`` it speaks CRTP only: no
 MAVLink socket, no PX4 state machine or control tick, and the motors
-enabled at boot, as a Crazyflie auto-arms.
+enabled at boot, as a Crazyflie auto-arms. The external positions a CRTP
+client sends are fused into the vehicle's estimate
+(`sitl.crtp.localization`). With ``mocap_out`` the motion capture goes
+to a socket of its own (only its ODOMETRY, from the mocap component),
+as a lab's mocap system streams to the offboard computer, not on the
+vehicle's link: a CRTP-only vehicle in a mocap lab.
 """
 
 from __future__ import annotations
@@ -77,6 +82,8 @@ class SitlConfig:
     """The realism effects on (`sitl.physics.realism`); all off: the ideal vehicle."""
     battery_soc: float | None = None
     """The cell's charge at boot, 0 ... 1 (None: the profile's; ``battery`` effect)."""
+    mocap_out: str | None = None
+    """``udpout:HOST:PORT``: the mocap ODOMETRY goes there, not on ``link``."""
 
 
 def with_lab_latency(config: SitlConfig, profile: Profile) -> SitlConfig:
@@ -128,6 +135,8 @@ class Sitl:
         self._mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
         self._tlog = TlogWriter(config.tlog) if config.tlog else None
         self.link = self._open_link()
+        self.mocap_link = self._open_mocap_link()
+        """The mocap's own socket (``mocap_out``), or None: on ``link``."""
         self.crtp = self._open_crtp()
         self.clock = VehicleClock(config.speed)
         self.rejections = RejectionLog(reasons=REASONS | CRTP_REASONS)
@@ -143,15 +152,27 @@ class Sitl:
         return ImpairedLink(c.link, self._codec, self._tlog, c.link_impairment,
                             lambda: self.vehicle.t, c.seed)  # fmt: skip
 
+    def _open_mocap_link(self) -> UdpLink | None:
+        if self.config.mocap_out is None:
+            return None
+        try:
+            return UdpLink(self.config.mocap_out, self._mocap_codec)
+        except (ValueError, OSError):
+            self.link.close()
+            raise
+
     def _open_crtp(self) -> CrtpEndpoint | None:
         c = self.config
         if c.crtp is None:
             return None
         try:
             return CrtpEndpoint(c.crtp, self.vehicle, self.estimate.at,
-                                owns_motors=c.link == NONE_URL)  # fmt: skip
+                                owns_motors=c.link == NONE_URL,
+                                fuse=self.estimate.fuse_external)  # fmt: skip
         except (ValueError, OSError):
             self.link.close()
+            if self.mocap_link is not None:
+                self.mocap_link.close()
             raise
 
     @property
@@ -198,9 +219,11 @@ class Sitl:
             self.estimate.observe(now, v.position_world, v.velocity_world)
             mocap.observe(now, v.position_world)
             for sample in mocap.poll(now):
-                self._send(
-                    [server.mocap_message(sample.t_sample, sample.position_world)]
-                )
+                out = server.mocap_message(sample.t_sample, sample.position_world)
+                if self.mocap_link is not None:
+                    self.mocap_link.send(out.message)
+                else:
+                    self._send([out])
             if self.crtp is not None:
                 self.crtp.push(now)
             if not self.speaks_mavlink:
@@ -248,6 +271,8 @@ class Sitl:
             if self.crtp is not None:
                 _log(self.vehicle.t, self.crtp.report())
         self.link.close()
+        if self.mocap_link is not None:
+            self.mocap_link.close()
         if self.crtp is not None:
             self.crtp.close()
         if self._tlog is not None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+from sitl.crtp.localization import Fuse
 from sitl.crtp.log_variables import EstimateSource
 from sitl.crtp.server import CrtpServer
 from sitl.crtp.transport import CrtpTransport
@@ -26,14 +27,18 @@ class CrtpEndpoint:
         vehicle: Vehicle,
         estimate: EstimateSource,
         owns_motors: bool = False,
+        fuse: Fuse | None = None,
     ) -> None:
         """Bind ``url`` (``udp:HOST:PORT``) and serve ``vehicle`` (`CrtpServer`).
+
+        ``fuse`` takes the external positions a client sends into the
+        vehicle's estimate (`sitl.crtp.localization`).
 
         Raises:
             ValueError: a malformed URL.
             OSError: the port cannot be bound.
         """
-        self.server = CrtpServer(vehicle, estimate, owns_motors)
+        self.server = CrtpServer(vehicle, estimate, owns_motors, fuse)
         self.transport = CrtpTransport(url)
 
     @property

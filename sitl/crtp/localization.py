@@ -1,19 +1,23 @@
 """Port 6, LOCALIZATION: external position (6:0) and pose (6:1, type 8).
 
 (crtp.md §7.) The firmware feeds them to its estimator (Kalman, with the
-standard deviations of ``locSrv.extPosStdDev``/``extQuatStdDev``). The
-emulator has no estimator to feed: its estimate is the true state (with
-the noise and latency configured for it), so the samples are **recorded**
-(`ExternalPosition`: the last one and a count, readable by tests and the
-runner), not fused, and change nothing the vehicle does. A NaN or
-infinite coordinate is refused (``crtp_position``) and never recorded;
-other lengths (``crtp_malformed``) and the packed forms (6:1 type 9,
-6:2), which cflib 0.1.34 does not send, are refused too.
+standard deviations of ``locSrv.extPosStdDev``/``extQuatStdDev``). Here
+every accepted sample is **recorded** (`ExternalPosition`: the last one
+and a count, readable by tests) and its position handed to ``fuse``: the
+emulator passes `sitl.physics.estimate.StateEstimate.fuse_external`, so
+the vehicle's own estimate (its ``stateEstimate`` log, and
+LOCAL_POSITION_NED) is pulled toward it, as the Kalman filter fuses it.
+The quaternion of a pose is recorded, not fused (the emulator's attitude
+estimate is its own). A NaN or infinite coordinate is refused
+(``crtp_position``) and never recorded nor fused; other lengths
+(``crtp_malformed``) and the packed forms (6:1 type 9, 6:2), which cflib
+0.1.34 does not send, are refused too.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from protocol.crtp.errors import CrtpError
@@ -42,15 +46,25 @@ def _finite(pose: ExtPose) -> None:
         )
 
 
-class LocalizationService:
-    """Records the external positions and poses a client sends."""
+Fuse = Callable[[float, tuple[float, float, float]], None]
+"""Takes an external position (vehicle s, world m) into the vehicle's estimate."""
 
-    def __init__(self) -> None:
+
+class LocalizationService:
+    """Records the external positions and poses a client sends; fuses them.
+
+    Args:
+        fuse: where each accepted position goes (the vehicle's estimate),
+            or None to record only.
+    """
+
+    def __init__(self, fuse: Fuse | None = None) -> None:
         self.last: ExternalPosition | None = None
         self.received = 0
+        self._fuse = fuse
 
     def handle(self, pk: CrtpPacket, now: float) -> list[CrtpPacket]:
-        """Record one sample at vehicle time ``now`` (s); no reply.
+        """Record (and fuse) one sample at vehicle time ``now`` (s); no reply.
 
         Raises:
             CrtpError: ``crtp_position``, ``crtp_malformed``, ``crtp_unsupported``.
@@ -71,4 +85,6 @@ class LocalizationService:
         _finite(pose)
         self.last = ExternalPosition(now, pose.position_world, pose.q_xyzw_world_body)
         self.received += 1
+        if self._fuse is not None:
+            self._fuse(now, pose.position_world)
         return []

@@ -12,7 +12,7 @@ goes to its port's service:
 | 2 PARAM | `sitl.crtp.param` (TOC v2, read, write, set by name) |
 | 4 MEM | `sitl.crtp.memory` (no memories) |
 | 3 COMMANDER, 7 COMMANDER_GENERIC | `sitl.crtp.commander` (legacy setpoint; stop) |
-| 6 LOCALIZATION | `sitl.crtp.localization` (external position, pose: recorded) |
+| 6 LOCALIZATION | `sitl.crtp.localization` (external position, pose: fused) |
 
 Not served, counted as ``crtp_unsupported``: 0 CONSOLE from the client, 8
 SETPOINT_HL, 9 SUPERVISOR, and the parts each module names. Ports no
@@ -32,7 +32,7 @@ from protocol.crtp.packet import CrtpPacket, decode_packet
 from protocol.crtp.ports import Port
 from sitl.crtp.commander import handle_commander, handle_generic
 from sitl.crtp.link import handle_link
-from sitl.crtp.localization import LocalizationService
+from sitl.crtp.localization import Fuse, LocalizationService
 from sitl.crtp.log import LogService
 from sitl.crtp.log_variables import EstimateSource, LogInputs, log_variables
 from sitl.crtp.memory import handle_memory
@@ -65,7 +65,11 @@ class CrtpServer:
     """Answers, setpoints and log data of one emulated Crazyflie over CRTP."""
 
     def __init__(
-        self, vehicle: Vehicle, estimate: EstimateSource, owns_motors: bool = False
+        self,
+        vehicle: Vehicle,
+        estimate: EstimateSource,
+        owns_motors: bool = False,
+        fuse: Fuse | None = None,
     ) -> None:
         """Serve ``vehicle``.
 
@@ -76,6 +80,8 @@ class CrtpServer:
                 (``VehicleServer.snapshot``); ``stateEstimate.*`` read it.
             owns_motors: CRTP is the vehicle's only face (``--link none``),
                 so ``stabilizer.stop`` may switch the motors.
+            fuse: takes external positions into the vehicle's estimate
+                (`sitl.crtp.localization`); None: recorded only.
         """
         self.vehicle = vehicle
         self.rejected: Counter[str] = Counter()
@@ -89,7 +95,7 @@ class CrtpServer:
             raise ValueError(
                 f"log and param TOC CRC {self.log.crc:#010x}: expected two"
             )
-        self.localization = LocalizationService()
+        self.localization = LocalizationService(fuse)
 
     def handle(self, datagram: bytes, now: float) -> list[bytes]:
         """The datagrams answering one datagram at vehicle time ``now`` (s)."""
