@@ -8,10 +8,12 @@ a Crazyflie over CRTP through cflib (`offboard.flight.link_choice`;
 The vehicle flown is ``--vehicle NAME|FILE|px4`` (``docs/vehicles.md``), or
 without it ``--profile NAME``, the Crazyflie of that thrust map (default
 ``cf1-2014``); the mission's ``[vehicle]`` must fit it. Position from
-``--position auto|mocap|vehicle``. Progress goes to stderr, the summary to
-stdout (``--json``: one object). Exit codes: 0 completed, 130 interrupted
-(landed first), 1 any other outcome, 2 bad input (a mission that does not
-fit the vehicle included).
+``--position auto|mocap|vehicle``; over CRTP ``--mocap udpin:HOST:PORT``
+takes a lab's motion-capture ODOMETRY from its own socket, flies on it and
+forwards it to the Crazyflie as external position. Progress goes to
+stderr, the summary to stdout (``--json``: one object). Exit codes: 0
+completed, 130 interrupted (landed first), 1 any other outcome, 2 bad input
+(a mission that does not fit the vehicle included).
 """
 
 from __future__ import annotations
@@ -63,6 +65,12 @@ def add_fly_parser(sub) -> None:
         default=PositionSource.AUTO.value,
         help="position from motion capture, the vehicle's own estimate, or "
         "mocap when it streams (auto)",
+    )
+    f.add_argument(
+        "--mocap",
+        metavar="udpin:HOST:PORT",
+        help="over CRTP: motion-capture ODOMETRY arrives here; flown on "
+        "(--position auto takes it) and sent to the Crazyflie as external position",
     )
     f.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
     f.add_argument("--sysid", type=int, help="the vehicle's system id")
@@ -151,6 +159,7 @@ def run_fly(args: argparse.Namespace) -> int:
         signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
         record=args.record, viewer=args.viewer,
         position=PositionSource(args.position), vehicle=args.vehicle,
+        mocap=args.mocap,
     )  # fmt: skip
     stop = threading.Event()
     try:

@@ -35,6 +35,9 @@ the connection's progress and the packet log.
   ``packet_sent`` callers, timestamped there, written by the tick thread
   in the CRTP packet log format (`protocol.crtp.packet_log`), flushed at
   least every 0.25 s.
+- **External position** (``extpos``, `offboard.flight.extpos_forward`):
+  the mocap fixes of ``--mocap`` sent to the vehicle (port 6), in the
+  packet log like every other packet.
 - **Close** (`close`): ``cf.close_link()``, which sends one zero setpoint
   (motors off) while the link is up, and stops cflib's threads; then the
   packet log is written out and closed.
@@ -57,6 +60,7 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crtp.crtpstack import CRTPPacket
 
 from offboard.flight.crtp_telemetry import LOG_BLOCKS, LOG_PERIOD_MS, CrtpTelemetry
+from offboard.flight.extpos_forward import ExtposForward
 from offboard.flight.legacy_setpoint import ZERO, CflibSetpoint, cflib_setpoint
 from offboard.flight.link import LinkKind
 from offboard.flight.position_source import PositionFixes
@@ -121,6 +125,8 @@ class CrtpLink:
         self._events: queue.SimpleQueue[tuple] = queue.SimpleQueue()
         self._packets: deque[tuple[int, int, bytes]] = deque()
         self.cf = Crazyflie()
+        self.extpos = ExtposForward(self.cf)
+        """Positions to the vehicle as external position (``--mocap``)."""
         self.log_configs = {name: self._log_config(name) for name in LOG_BLOCKS}
         self._subscribe()
         self.opened_wall: float | None = None
@@ -295,6 +301,7 @@ class CrtpLink:
         if self._closed:
             return
         self._closed = True
+        self.extpos.close()
         if self.opened_wall is not None:
             self.cf.close_link()
         self._write_packets()

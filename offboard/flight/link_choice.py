@@ -13,7 +13,9 @@
 phase: a swarm forks its runners first) and `phases_for` its
 `VehiclePhases`. What CRTP cannot do is refused here, before anything is
 sent: ``--vehicle px4`` (PX4 parameters are MAVLink), ``--position mocap``
-(no motion-capture input over CRTP yet: docs/vehicles.md), signing.
+without ``--mocap`` (the motion capture's own socket, `open_mocap_input`:
+its fixes fused and forwarded to the vehicle as external position), signing;
+over MAVLink ``--mocap`` (the mocap comes on the vehicle's link).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from offboard.flight.crtp_link import CrtpLink
 from offboard.flight.crtp_phases import CrtpPhases
 from offboard.flight.link import Link, LinkKind, VehiclePhases
 from offboard.flight.mavlink_phases import MavlinkPhases
+from offboard.flight.mocap_input import MocapInput, check_mocap_url
 from offboard.flight.position_source import PositionFixes, PositionSource
 from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
@@ -128,18 +131,20 @@ def check_crtp_config(config: FlyConfig) -> None:
     """Refuse what a flight over CRTP cannot do (before anything is sent).
 
     Raises:
-        ValueError: ``--vehicle px4``, ``--position mocap`` or a signing key.
+        ValueError: ``--vehicle px4``, ``--position mocap`` without
+            ``--mocap``, or a signing key.
     """
     if (config.vehicle or config.profile) == PX4:
         raise ValueError(
             f"--vehicle px4 over CRTP ({config.connect}): PX4's parameters are "
             "read over MAVLink; fly a Crazyflie's vehicle file (--vehicle NAME|FILE)"
         )
-    if config.position is PositionSource.MOCAP:
+    if config.position is PositionSource.MOCAP and config.mocap is None:
         raise ValueError(
-            f"--position mocap over CRTP ({config.connect}): motion capture is not "
-            "taken over CRTP yet (docs/vehicles.md); fly on the Crazyflie's own "
-            "estimate (--position vehicle or auto), fed by its own positioning"
+            f"--position mocap over CRTP ({config.connect}): expected --mocap "
+            "udpin:HOST:PORT, where the lab's motion-capture ODOMETRY arrives "
+            "(docs/vehicles.md); or fly on the Crazyflie's own estimate "
+            "(--position vehicle or auto)"
         )
     if config.signing_key is not None:
         raise ValueError("--signing-key is MAVLink 2 signing: CRTP has none")
@@ -156,9 +161,32 @@ def open_vehicle_link(
     """
     if link_kind(config.connect) is LinkKind.CRTP:
         check_crtp_config(config)
+        if config.mocap is not None:
+            check_mocap_url(config.mocap)
         return CrtpLink(config.connect, rejections, config.tlog, positions)
+    if config.mocap is not None:
+        raise ValueError(
+            f"--mocap {config.mocap} over MAVLink ({config.connect}): the motion "
+            "capture comes on the vehicle's link (ODOMETRY of estimator type "
+            "MOCAP); --mocap is for a Crazyflie over CRTP"
+        )
     return VehicleLink(config.connect, config.sysid, rejections,
                        config.signing_key, config.tlog, positions)  # fmt: skip
+
+
+def open_mocap_input(config: FlyConfig, link: Link) -> MocapInput | None:
+    """``--mocap``: its socket bound, forwarding to ``link`` (None without it).
+
+    Raises:
+        ProtocolError: the port cannot be bound (``link`` is closed first).
+    """
+    if config.mocap is None or not isinstance(link, CrtpLink):
+        return None
+    try:
+        return MocapInput(config.mocap, link.state, link.extpos)
+    except ProtocolError:
+        link.close()
+        raise
 
 
 def phases_for(

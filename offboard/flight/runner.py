@@ -53,7 +53,7 @@ import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.landing import LandingWorker
-from offboard.flight.link_choice import open_vehicle_link, phases_for
+from offboard.flight.link_choice import open_mocap_input, open_vehicle_link, phases_for
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import PositionFixes
@@ -148,6 +148,9 @@ class Runner:
         self.session = Session(config, self.vehicle, self.log, self.stop,
                                self.mission.gravity)  # fmt: skip
         self.phases = phases_for(self.vehicle, self.session, self.progress)
+        self.mocap = open_mocap_input(config, self.vehicle)  # --mocap: extpos too
+        if self.mocap is not None:
+            self.session.receivers.append(self.mocap.receive)
         self.recorder: FlightRecorder | None = None
         if config.record is not None or config.viewer is not None:
             self.recorder = FlightRecorder(config.record, viewer_url=config.viewer)
@@ -249,6 +252,9 @@ class Runner:
             self.log.reason = end.reason
             self.phases.abandon()
         finally:
+            if self.mocap is not None:
+                self.mocap.close()
+                self.progress(self.mocap.describe())
             self.vehicle.close()
             if self.target_link is not None:
                 self.target_link.close()

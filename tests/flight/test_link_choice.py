@@ -1,7 +1,9 @@
 """The --connect URL picks the link (offboard.flight.link_choice), in one place."""
 
 import pytest
+from ports import free_udp_port
 
+from offboard.cli.main import main as fly_main
 from offboard.flight.config import FlyConfig
 from offboard.flight.crtp_link import CrtpLink
 from offboard.flight.link import LinkKind
@@ -12,11 +14,14 @@ from offboard.flight.link_choice import (
     open_vehicle_link,
     parse_crtp_uri,
 )
+from offboard.flight.mocap_input import MocapInput
 from offboard.flight.position_source import PositionFixes, PositionSource
 from offboard.flight.rejections import Rejections
 from offboard.flight.runner import Runner
 from offboard.flight.vehicle_link import VehicleLink
+from protocol.codec import Codec
 from protocol.errors import ProtocolError
+from protocol.link import UdpLink
 
 
 @pytest.mark.parametrize(
@@ -106,3 +111,50 @@ def test_a_runner_over_crtp_says_so_and_has_no_udp_link():
             runner.link  # noqa: B018
     finally:
         runner.vehicle.close()
+
+
+def test_mocap_over_crtp_is_its_own_socket_fused_and_forwarded():
+    """``--mocap udpin:...``: a `MocapInput` forwarding to the link's extpos."""
+    port = free_udp_port()
+    config = FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850",
+                       position=PositionSource.MOCAP,
+                       mocap=f"udpin:127.0.0.1:{port}")  # fmt: skip
+    check_crtp_config(config)  # --position mocap is fine with --mocap
+    runner = Runner(config)
+    try:
+        assert isinstance(runner.mocap, MocapInput)
+        assert runner.mocap.link.local_address == ("127.0.0.1", port)
+        assert runner.mocap.receive in runner.session.receivers
+        assert runner.mocap._forward is runner.vehicle.extpos  # noqa: SLF001
+    finally:
+        runner.mocap.close()
+        runner.vehicle.close()
+    plain = Runner(FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850"))
+    assert plain.mocap is None  # without --mocap nothing changes
+    plain.vehicle.close()
+
+
+@pytest.mark.parametrize(
+    ("change", "error", "says"),
+    [
+        ({"mocap": "udpin:127.0.0.1:14550"}, ValueError, "--mocap .* over MAVLink"),
+        ({"connect": "udp://127.0.0.1:19850", "mocap": "udp://127.0.0.1:1"},
+         ProtocolError, "--mocap 'udp://127.0.0.1:1'"),
+    ],
+)  # fmt: skip
+def test_bad_mocap_input_is_refused_before_anything_is_sent(change, error, says):
+    config = FlyConfig(**{"mission": "table_4_2", "connect": "udpin:127.0.0.1:0",
+                          **change})  # fmt: skip
+    with pytest.raises(error, match=says):
+        Runner(config)
+
+
+def test_a_mocap_port_in_use_is_bad_input_and_the_vehicle_link_is_closed():
+    with UdpLink("udpin:127.0.0.1:0", Codec(1, 1)) as taken:
+        port = taken.local_address[1]
+        config = FlyConfig(mission="table_4_2", connect="udp://127.0.0.1:19850",
+                           mocap=f"udpin:127.0.0.1:{port}")  # fmt: skip
+        with pytest.raises(ProtocolError, match=str(port)):
+            Runner(config)
+    assert fly_main(["fly", "table_4_2", "--connect", "udp://127.0.0.1:19850",
+                     "--mocap", "tcp:1"]) == 2  # fmt: skip
