@@ -34,7 +34,7 @@ EYE_DIRECTION = np.array([-0.45, -1.0, 0.75])
 south-south-west and above, so x runs left to right and z up."""
 FIELD_OF_VIEW_RAD = np.radians(55.0)
 """The viewer's vertical field of view, rad (for the framing distance)."""
-FRAMING_MARGIN = 1.35
+FRAMING_MARGIN = 1.1
 """The eye this much farther than a tight fit, so the room shows around."""
 LANE_SHARE = 0.11
 """The segments lane's share of a tab's height (a readable strip)."""
@@ -228,7 +228,7 @@ def flight_blueprint(facts: LayoutFacts | None = None) -> rrb.Blueprint:
     left = rrb.Vertical(
         _scene(facts),
         rrb.TextDocumentView(name="summary", origin=SUMMARY_PATH),
-        row_shares=[4, 1],
+        row_shares=[3, 1],
     )
     tabs = rrb.Tabs(
         _axis_tab("position", "m"),

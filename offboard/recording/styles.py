@@ -27,7 +27,7 @@ from offboard.recording.ticks import PLANNED_WIDTH, flown_styles
 VEHICLE_HALF_SIZE = (0.046, 0.046, 0.012)
 """Half sizes of the drawn airframe's bounding box, m (a Crazyflie: 92 mm
 motor to motor)."""
-VEHICLE_DRAW_SCALE = 2.0
+VEHICLE_DRAW_SCALE = 3.0
 """The airframe is drawn this many times its size, so that it reads at the
 scale of a room (its position and attitude are exact)."""
 ARM_RADIUS_UI = -2.5
