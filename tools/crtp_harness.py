@@ -12,9 +12,10 @@ pytest's pythonpath).
   test can cut;
 - `mission_for`: a shipped mission flown on another vehicle file, its
   ``[vehicle]`` inheriting it (``profile = NAME``), written to a folder;
-- `setpoint_rate_hz`, `log_samples`: the setpoint stream and the log
-  blocks of a CRTP packet log (`protocol.crtp.packet_log`) or of raw
-  datagrams, on the vehicle's clock (the log blocks' ms stamps).
+- `setpoint_rate_hz`, `extpos_sent`, `log_samples`: the setpoint stream,
+  the external positions sent (``--mocap``) and the log blocks of a CRTP
+  packet log (`protocol.crtp.packet_log`) or of raw datagrams, on the
+  vehicle's clock (the log blocks' ms stamps).
 """
 
 from __future__ import annotations
@@ -45,7 +46,12 @@ from offboard.flight.runner import Runner
 from offboard.mission.file import resolve_mission
 from protocol.crtp.packet_log import SENT, LoggedPacket
 from protocol.crtp.payloads import decode_log_header, decode_rpyt
-from protocol.crtp.ports import CommanderChannel, LogChannel, Port
+from protocol.crtp.ports import (
+    CommanderChannel,
+    LocalizationChannel,
+    LogChannel,
+    Port,
+)
 
 SPEED = 3.0
 """Vehicle seconds per wall second in these flights (as ``fly_harness.SPEED``)."""
@@ -163,6 +169,48 @@ def log_samples(datagrams: Iterable[bytes], block_id: int) -> list[LogSample]:
 def _is_setpoint(p: LoggedPacket) -> bool:
     return (p.direction == SENT and p.port == Port.COMMANDER
             and p.channel == CommanderChannel.RPYT)  # fmt: skip
+
+
+def _is_extpos(p: LoggedPacket) -> bool:
+    return (p.direction == SENT and p.port == Port.LOCALIZATION
+            and p.channel == LocalizationChannel.EXT_POSITION)  # fmt: skip
+
+
+def _on_vehicle_clock(packets: list[LoggedPacket], keep) -> list[tuple[float, bytes]]:
+    """(vehicle s, payload) of the packets ``keep`` takes.
+
+    Each is put on the vehicle's clock by the log sample received last
+    before it.
+    """
+    vehicle_t: float | None = None
+    out = []
+    for p in packets:
+        if (
+            p.direction != SENT
+            and p.port == Port.LOGGING
+            and p.channel == LogChannel.DATA
+        ):
+            vehicle_t = decode_log_header(p.payload)[1] * 1e-3
+        elif keep(p) and vehicle_t is not None:
+            out.append((vehicle_t, p.payload))
+    return out
+
+
+def _rate(stamps: list[float]) -> float:
+    span = float(np.ptp(stamps)) if len(stamps) > 1 else 0.0
+    return (len(stamps) - 1) / span if span > 0 else 0.0
+
+
+def extpos_sent(packets: list[LoggedPacket]) -> tuple[np.ndarray, float, int]:
+    """External positions sent (6:0): (x, y, z) world m, rate, malformed.
+
+    The rate is per vehicle second; malformed counts the payloads other
+    than 12 bytes (3 float32).
+    """
+    sent = _on_vehicle_clock(packets, _is_extpos)
+    bad = sum(len(payload) != 12 for _, payload in sent)
+    xyz = [struct.unpack("<fff", pl) for _, pl in sent if len(pl) == 12]
+    return np.array(xyz).reshape(-1, 3), _rate([t for t, _ in sent]), bad
 
 
 def setpoint_rate_hz(packets: list[LoggedPacket]) -> tuple[int, float, float]:

@@ -1,0 +1,68 @@
+"""offboard fly over CRTP in a motion-capture lab: mocap in, external position out.
+
+The emulated Crazyflie speaks CRTP only (``sitl --link none --crtp``) and
+its motion capture streams to the offboard computer on a socket of its own
+(``--mocap-out``), as a lab's mocap system does. ``offboard fly --mocap``
+flies on it (``--position auto`` picks mocap) and forwards every fix to
+the vehicle as external position (CRTP 6:0), which the vehicle fuses into
+its own estimate. Every profile; the tracking bounds of the other CRTP
+flights (``test_fly_crtp.py``).
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from crtp_harness import crtp_sitl, extpos_sent, log_samples, mission_for
+from ports import free_udp_port
+
+from offboard.flight.crtp_telemetry import ESTIMATE_BLOCK, LOG_BLOCKS
+from protocol.crtp.packet_log import read_packet_log
+
+pytestmark = [pytest.mark.flight, pytest.mark.timeout(120)]
+PROFILES = ["cf1-2014", "cf21"]
+XYZ = [LOG_BLOCKS[ESTIMATE_BLOCK].index(f"stateEstimate.{a}") for a in "xyz"]
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_table_4_2_over_crtp_on_mocap_forwarded_as_external_position(tmp_path, profile):
+    mission = mission_for("table_4_2", profile, tmp_path)
+    crtplog, mocap_port = tmp_path / "f.crtplog", free_udp_port()
+    mocap_out = ("--mocap-out", f"udpout:127.0.0.1:{mocap_port}")
+    with crtp_sitl((-1.0, -1.0, 0.0), profile, extra=mocap_out) as (_, port):
+        fly = subprocess.run(
+            [sys.executable, "-m", "offboard", "fly", mission, "--connect",
+             f"udp://127.0.0.1:{port}", "--mocap", f"udpin:127.0.0.1:{mocap_port}",
+             "--profile", profile, "--tlog", str(crtplog), "--json"],
+            capture_output=True, text=True, timeout=90,
+        )  # fmt: skip
+    assert fly.returncode == 0, fly.stderr[-2000:]
+    summary = json.loads(fly.stdout)
+    assert summary["outcome"] == "completed", summary["reason"]
+    assert summary["link"] == "crtp"
+    assert summary["position_source"] == "mocap"  # --position auto took it
+    assert "ODOMETRY/MOCAP" in fly.stderr
+    assert summary["final_error_m"] < 0.05
+    assert summary["tracking_rms_m"] < 0.03
+    assert summary["tracking_max_m"] < 0.06
+    assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
+    assert summary["loop"]["rate_hz"] == pytest.approx(100, rel=0.05)
+    assert "sent to the vehicle as external position" in fly.stderr
+    packets = read_packet_log(crtplog)
+    xyz, rate, malformed = extpos_sent(packets)
+    assert malformed == 0
+    assert rate == pytest.approx(100, rel=0.05)  # the mocap's rate, vehicle s
+    assert len(xyz) >= 0.95 * 100 * summary["flight_time_s"]
+    # what was sent is where the vehicle flew: its own (fused) estimate agrees
+    received = [p.data for p in packets if p.direction == 0]
+    estimate = np.array([[s.values[k] for k in XYZ]
+                         for s in log_samples(received, 1)])  # fmt: skip
+    assert np.ptp(xyz[:, 2]) > 0.5  # it flew (table 4.2 climbs)
+    lo, hi = estimate.min(axis=0) - 0.05, estimate.max(axis=0) + 0.05
+    assert ((xyz >= lo) & (xyz <= hi)).all()
+    print(f"{profile} over CRTP on mocap: rms "
+          f"{1e3 * summary['tracking_rms_m']:.1f} mm, max "
+          f"{1e3 * summary['tracking_max_m']:.1f} mm, {len(xyz)} extpos at "
+          f"{rate:.1f}/s")  # fmt: skip
