@@ -109,12 +109,12 @@ def record_swarm(
             rec.send_columns(
                 swarm_vehicle_path(name, "position"),
                 indexes=[time_column(time_ns(t))],
-                columns=rr.Points3D.columns(
-                    positions=flown,
-                    radii=np.full(len(t), 0.046),
-                    colors=np.tile(color, (len(t), 1)),
-                    labels=[name] * len(t),
-                ),
+                columns=rr.Points3D.columns(positions=flown),
+            )
+            rec.log(  # the dot's look, once: size, colour and name
+                swarm_vehicle_path(name, "position"),
+                rr.Points3D.from_fields(radii=[0.046], colors=[color], labels=[name]),
+                static=True,
             )
     t, dmin = paths.separation
     _log_separation_styles(rec)
