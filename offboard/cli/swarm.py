@@ -1,7 +1,7 @@
 """``offboard swarm SWARM --connect URL ...``: the command line of a swarm flight.
 
     offboard swarm swap4 --connect udpin:0.0.0.0:14540 [URL ...]
-        [--method stacked|prioritized] [--profile NAME] [--rate HZ]
+        [--method decomposed|stacked|prioritized] [--profile NAME] [--rate HZ]
         [--sysid N ...] [--tlog-dir DIR] [--record DIR] [--json]
 
 One ``--connect`` URL per vehicle in the swarm file's order, MAVLink
@@ -33,6 +33,7 @@ from offboard.guidance.thrust_map import thrust_map_names
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm
 from offboard.planning import InfeasibleMission, SolverFailed
+from offboard.planning.nonconvex.swarm import DEFAULT_METHOD, METHODS
 from offboard.swarm.runner import SwarmConfig, SwarmFlight
 from protocol.errors import ProtocolError
 
@@ -43,7 +44,12 @@ def add_swarm_parser(sub) -> None:
     s.add_argument("swarm", help="swarm file or shipped name (e.g. swap4)")
     s.add_argument("--connect", nargs="+", default=["udpin:0.0.0.0:14540"],
                    metavar="URL", help="a link per vehicle, or a base URL")  # fmt: skip
-    s.add_argument("--method", choices=("stacked", "prioritized"), default="stacked")
+    s.add_argument(
+        "--method",
+        choices=METHODS,
+        default=DEFAULT_METHOD,
+        help=f"joint planning method (default {DEFAULT_METHOD}; docs/swarms.md)",
+    )
     s.add_argument("--profile", default="cf1-2014", choices=thrust_map_names())
     s.add_argument("--rate", type=float, default=100.0, help="setpoints per s")
     s.add_argument("--sysid", type=int, nargs="+", help="system id per vehicle")

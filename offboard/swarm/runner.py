@@ -54,6 +54,7 @@ from offboard.mission.model import MissionError
 from offboard.mission.swarm import Swarm
 from offboard.mission.swarm_file import load_swarm
 from offboard.planning import Plan, PlannerSettings, plan_swarm
+from offboard.planning.nonconvex.swarm import DEFAULT_METHOD
 from offboard.planning.progress import announce_if_slow, swarm_line
 from offboard.recording import FlightRecorder, record_swarm
 from offboard.swarm.separation import SwarmPaths, Tracks, separation, swarm_paths
@@ -74,7 +75,7 @@ class SwarmConfig:
     connect: tuple[str, ...]
     """One link URL per vehicle, in the swarm file's order."""
     profile: str = "cf1-2014"
-    method: str = "stacked"
+    method: str = DEFAULT_METHOD
     sysids: tuple[int, ...] | None = None
     rate_hz: float = 100.0
     tlog_dir: Path | None = None
