@@ -140,6 +140,8 @@ def crtp_flight(
                        sitl_stderr) as (sitl, _):  # fmt: skip
             yield CrtpFlight(runner, sitl, port, the_relay, log)
     finally:
+        if runner.mocap is not None:
+            runner.mocap.close()
         runner.vehicle.close()
         if the_relay is not None:
             the_relay.close()

@@ -49,7 +49,7 @@ def test_every_mocap_fix_goes_to_the_vehicle_as_one_extpos_packet(tmp_path):
     crtp_port, mocap_port = free_udp_port(), free_udp_port()
     sitl = Sitl(SitlConfig(link="none", crtp=f"udp:127.0.0.1:{crtp_port}",
                            mocap_out=f"udpout:127.0.0.1:{mocap_port}",
-                           start_world=START, seed=2))  # fmt: skip
+                           start_world=START, seed=2, speed=4.0))  # fmt: skip
     stop = threading.Event()
     vehicle = threading.Thread(target=sitl.run, args=(stop,))
     crtplog = tmp_path / "f.crtplog"
@@ -65,7 +65,7 @@ def test_every_mocap_fix_goes_to_the_vehicle_as_one_extpos_packet(tmp_path):
     finally:
         mocap.close()
         link.close()
-        time.sleep(0.2)  # the last packets reach the vehicle
+        time.sleep(0.1)  # the last packets reach the vehicle
         stop.set()
         vehicle.join(timeout=5)
     assert not vehicle.is_alive()
