@@ -94,6 +94,9 @@ def start_web_viewer(
     url = web_viewer_url(web_port, grpc_port)
     try:
         wait_for_page(f"http://{BIND}:{web_port}/", proc, READY_TIMEOUT_S)
+        time.sleep(0.5)  # another server on the port answers too: ours then exits
+        if proc.poll() is not None:
+            raise RuntimeError(f"the web viewer exited with code {proc.returncode}")
     except RuntimeError as exc:
         stop_web_viewer(proc)
         log.seek(0)
