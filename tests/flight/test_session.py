@@ -172,7 +172,7 @@ def test_ticks_are_sent_every_period_of_vehicle_time(flight):
     steps = np.diff(stamps)
     assert np.median(steps) == pytest.approx(PERIOD, abs=1e-3)
     assert np.all(steps > 0)
-    assert stamps[-1] - stamps[0] == pytest.approx(0.3, abs=0.05)  # a loaded machine
+    assert 0.15 <= stamps[-1] - stamps[0] <= 0.3 + PERIOD  # late ticks are skipped
     loop = session.log.loop.summary()
     assert loop.ticks == len(stamps)
     assert loop.rate_hz == pytest.approx(100.0, rel=0.2)
