@@ -10,7 +10,7 @@ or non-finite numbers print as a dash.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 KEY = "planned: wide blue band; flown (estimate): thin orange; vehicle's own: purple"
 """The colour key of the plots and the 3D view (their legends are hidden)."""
@@ -34,8 +34,21 @@ def _gap(value: object) -> str:
     return f"{x:.2g} m/s^2" if math.isfinite(x) else "-"
 
 
+def segments_line(segments: Sequence[Mapping[str, object]]) -> str:
+    """The segments' start and end on the vehicle clock, s, to 0.01 s."""
+    parts = [
+        f"{s.get('name')} {_number(s.get('start_s'), digits=2)}-"
+        f"{_number(s.get('end_s'), digits=2)}"
+        for s in segments
+    ]
+    return "- segments (vehicle s): " + ", ".join(parts)
+
+
 def summary_markdown(
-    name: str, outcome: Mapping[str, object], planner: Mapping[str, object] | None
+    name: str,
+    outcome: Mapping[str, object],
+    planner: Mapping[str, object] | None,
+    segments: Sequence[Mapping[str, object]] = (),
 ) -> str:
     """The summary panel's Markdown.
 
@@ -44,6 +57,9 @@ def summary_markdown(
         outcome: the flight summary (``tracking_rms_m``, ``fuel_used``, ...).
         planner: the planner's facts (``total_ms``, ``lossless_gap``, ...),
             or None.
+        segments: the flight plan's segment table (``name``, ``start_s``,
+            ``end_s``, vehicle s); the full-precision table stays in
+            ``/metadata/segments``.
 
     Returns:
         A heading with the outcome, then one line per number, with units.
@@ -65,6 +81,7 @@ def summary_markdown(
         f"losslessness gap {_gap(planner.get('lossless_gap'))}",
         f"- flight {_number(outcome.get('flight_time_s'))} s, final error "
         f"{_number(outcome.get('final_error_m'), 1e3)} mm",
+        *([segments_line(segments)] if segments else []),
         "",
         f"_{KEY}_",
     ]

@@ -134,6 +134,7 @@ class FlightRecorder:
         self._mission: Mission | None = None
         self._room: tuple | None = None
         self._planner: Mapping[str, object] | None = None
+        self._segments: list[dict[str, object]] = []
         self.compaction: Compaction | None = None
         """Chunks and bytes before and after the compaction at close (or None)."""
         self._rec: rr.RecordingStream | None = None
@@ -221,9 +222,10 @@ class FlightRecorder:
                 self._scalars(planned_series("velocity", a, index), ns, state[:, 3 + i])
                 self._scalars(planned_series("u", a, index), u_ns, inputs[:, i])
             self._scalars(sigma_series(index), u_ns, inputs[:, 3])
+            self._segments = segment_table(flight, t0)
             self._rec.log(
                 segments_document(index),
-                rr.TextDocument(to_json({"segments": segment_table(flight, t0)})),
+                rr.TextDocument(to_json({"segments": self._segments})),
                 static=True,
             )
             self._flush()
@@ -362,7 +364,7 @@ class FlightRecorder:
             "/metadata/outcome", rr.TextDocument(to_json(summary)), static=True
         )
         name = self._mission.name if self._mission is not None else "flight"
-        text = summary_markdown(name, summary, self._planner)
+        text = summary_markdown(name, summary, self._planner, self._segments)
         self._rec.log(
             SUMMARY_PATH, rr.TextDocument(text, media_type="text/markdown"), static=True
         )

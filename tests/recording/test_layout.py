@@ -286,3 +286,6 @@ def test_segments_lane_and_summary_are_recorded(flights):
     assert [states[i] for i in order] == names
     np.testing.assert_array_equal(np.array(stamps)[order], time_ns(np.array(starts)))
     assert "RMS 13.7 mm" in summary and "gap 1.8e-09" in summary
+    m = flight.segment("mission")
+    window = f"mission {T0 + m.start_t:.2f}-{T0 + m.end_t:.2f}"
+    assert f"segments (vehicle s): takeoff {T0:.2f}-" in summary and window in summary
