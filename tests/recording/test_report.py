@@ -83,8 +83,16 @@ def test_a_plan_without_a_flight_still_renders(tmp_path):
         assert width >= 800 and height >= 800, out
 
 
-def test_the_command_prints_the_figures(recording, tmp_path, capsys):
-    assert main_report([str(recording), "--out", str(tmp_path)]) == 0
+@pytest.fixture(scope="module")
+def one_recording(tmp_path_factory) -> Path:
+    """One mission is enough for the command (the figures are tested above)."""
+    path = tmp_path_factory.mktemp("command") / "flight.rrd"
+    write_flight(path, "table_4_2")
+    return path
+
+
+def test_the_command_prints_the_figures(one_recording, tmp_path, capsys):
+    assert main_report([str(one_recording), "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out.split()
     assert printed == [str(tmp_path / name) for name in FIGURES]
     assert main_report([str(tmp_path / "missing.rrd")]) == 2
