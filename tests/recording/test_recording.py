@@ -424,9 +424,14 @@ def test_the_viewer_command_opens_a_file(tmp_path):
 
 WRITER = textwrap.dedent(
     """
-    import sys, time
+    import signal, sys, time
     import numpy as np
     from offboard import load_mission, plan
+
+    # Ctrl-C as in a terminal, whatever the test runner's process inherited
+    # (a parent may ignore or block SIGINT; both pass to a child).
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from offboard.flight_plan import build_flight
     from offboard.recording import FlightRecorder
 
