@@ -33,6 +33,7 @@ from offboard.flight.runner import Runner
 from offboard.guidance.attitude import YawMode
 from offboard.guidance.thrust_map import thrust_map_names
 from offboard.mission.model import MissionError
+from offboard.planning.backends import BACKENDS
 from offboard.replanning.replanner import Arrival, ReplanSettings
 from protocol.errors import ProtocolError
 
@@ -97,7 +98,7 @@ def _replan_flags(f) -> None:
     )
     f.add_argument(
         "--replan-backend",
-        choices=("clarabel", "qpsolvers"),
+        choices=tuple(BACKENDS),
         default="clarabel",
         help="solver of the replans",
     )

@@ -236,6 +236,23 @@ def test_qp_backend_replans_warm_started(flown):
     assert np.abs(result.plan.position[-1] - m.final_position).max() < 1e-3
 
 
+def test_qoco_backend_replans_the_tail_as_clarabel_does(flown):
+    """``--replan-backend qoco``: the same SOCP, the same tail (to solver tolerance)."""
+    m, p = flown
+    k = 30
+    plans = {}
+    for backend in ("clarabel", "qoco"):
+        r = _replanner(m, p, backend=backend, rate_hz=1.0)
+        result = r.replan(p.t[k], p.position[k], p.velocity[k], deadline_s=10.0)
+        assert result.accepted, result.reason
+        plans[backend] = result.plan
+    assert plans["qoco"].stats.backend.startswith("qoco")
+    assert plans["qoco"].fuel == pytest.approx(plans["clarabel"].fuel, rel=1e-5)
+    assert np.abs(plans["qoco"].position - plans["clarabel"].position).max() < 1e-3
+    flags = ["fly", "x", "--replan", "--replan-backend", "qoco"]
+    assert replan_settings(build_parser().parse_args(flags)).backend == "qoco"
+
+
 def test_fly_flags_make_the_replan_settings():
 
     args = build_parser().parse_args(["fly", "table_4_2", "--replan"])
