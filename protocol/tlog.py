@@ -10,23 +10,21 @@ so both directions of a link go into one file. Read one back with
 import os
 import struct
 import time
-from types import TracebackType
-from typing import BinaryIO, Self
 
-from protocol.errors import ProtocolError
+from protocol.record_file import FLUSH_INTERVAL_S, RecordFile
 
-FLUSH_INTERVAL_S = 0.25
-"""Longest time a written record may stay in the write buffer [s]."""
+__all__ = ["FLUSH_INTERVAL_S", "TlogWriter"]
 
 _TIMESTAMP = struct.Struct(">Q")
 
 
-class TlogWriter:
+class TlogWriter(RecordFile):
     """Append frames to a tlog file.
 
-    Records are buffered and flushed when a write finds the last flush at
-    least ``FLUSH_INTERVAL_S`` old, on ``flush_if_due()`` (``UdpLink.recv``
-    calls it, so an idle link flushes too) and on ``close()``.
+    Records are buffered and flushed as `protocol.record_file.RecordFile`
+    says: when a write finds the last flush at least ``FLUSH_INTERVAL_S``
+    old, on ``flush_if_due()`` (``UdpLink.recv`` calls it, so an idle link
+    flushes too) and on ``close()``.
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
@@ -39,12 +37,7 @@ class TlogWriter:
             ProtocolError: The file cannot be opened.
         """
         self.path = os.fspath(path)
-        try:
-            self._file: BinaryIO | None = open(self.path, "ab")
-        except OSError as exc:
-            raise ProtocolError(f"cannot open tlog {self.path}: {exc}") from exc
-        self._last_flush = time.monotonic()
-        self.records = 0
+        super().__init__(self.path, "ab", "tlog")
 
     def write(self, frame: bytes, unix_time_us: int | None = None) -> None:
         """Append one frame.
@@ -56,37 +49,5 @@ class TlogWriter:
         Raises:
             ProtocolError: The writer is closed.
         """
-        if self._file is None:
-            raise ProtocolError(f"tlog {self.path} is closed")
         stamp = time.time_ns() // 1000 if unix_time_us is None else unix_time_us
-        self._file.write(_TIMESTAMP.pack(stamp) + bytes(frame))
-        self.records += 1
-        self.flush_if_due()
-
-    def flush_if_due(self) -> None:
-        """Flush if the last flush is at least ``FLUSH_INTERVAL_S`` old."""
-        if time.monotonic() - self._last_flush >= FLUSH_INTERVAL_S:
-            self.flush()
-
-    def flush(self) -> None:
-        """Hand every buffered record to the operating system."""
-        if self._file is not None:
-            self._file.flush()
-        self._last_flush = time.monotonic()
-
-    def close(self) -> None:
-        """Flush and close the file; idempotent."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
+        self._append(_TIMESTAMP.pack(stamp) + bytes(frame))

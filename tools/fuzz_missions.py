@@ -13,7 +13,7 @@ runs on it in this process:
 - ``plan``: ``offboard plan FILE --json`` (`offboard.cli.main.main`);
 - ``fly``: what ``offboard fly FILE`` does before it waits for the vehicle
   (the mission read, checked against the vehicle, its link opened on a free
-  local port) and then its preflight plan (`Runner._plan_mission`), with
+  local port) and then its preflight plan (`Runner.plan_mission`), with
   the exit code ``offboard fly`` gives for each error;
 - ``swarm``: what ``offboard swarm FILE`` does before its vehicles' processes
   start (the swarm read and planned with the flight margins, one link per
@@ -332,7 +332,7 @@ def _fly(path: Path) -> int:
         print(f"offboard: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        runner._plan_mission()  # noqa: SLF001 - the preflight, without a vehicle
+        runner.plan_mission()  # the preflight, without a vehicle
     except FlightEnded as end:
         print(f"outcome: {end.outcome.value} {end.reason}", file=sys.stderr)
         return end.outcome.exit_code

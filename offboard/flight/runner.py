@@ -290,7 +290,7 @@ class Runner:
         self.progress(f"vehicle px4: {model.description}; {lag}")
 
     def _preflight(self) -> None:
-        mission_plan = self._plan_mission()
+        mission_plan = self.plan_mission()
         started, limit = self.session.now(), self.config.preflight_timeout_s
         choice = choose_source(self.session, limit)
         self.log.position_source = choice.source.value
@@ -346,7 +346,7 @@ class Runner:
                 "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
                 "ff_lead_s": self.ff_lead_s}  # fmt: skip
 
-    def _plan_mission(self) -> Plan:
+    def plan_mission(self) -> Plan:
         if self.member is not None:
             return self.member.mission_plan
         flown = self._with_margins()

@@ -13,7 +13,8 @@ CRTP. The format (all integers big-endian, as the tlog's timestamp):
   with the link bits set) and the payload (0 ... 30 bytes from a
   conforming vehicle).
 
-Records are buffered and flushed at least every `FLUSH_INTERVAL_S` (on a
+Records are buffered and flushed at least every
+`protocol.record_file.FLUSH_INTERVAL_S` (on a
 write or `PacketLogWriter.flush_if_due`), so a killed writer loses at most
 that much; `read_packet_log` reads every complete record and drops a torn
 last one (a write cut short by the kill).
@@ -23,12 +24,11 @@ from __future__ import annotations
 
 import os
 import struct
-import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
 
 from protocol.errors import ProtocolError
+from protocol.record_file import RecordFile
 
 MAGIC = b"CRTPLOG1"
 """The first 8 bytes of every CRTP packet log."""
@@ -36,8 +36,6 @@ RECEIVED = 0
 """Direction: a packet from the vehicle."""
 SENT = 1
 """Direction: a packet to the vehicle."""
-FLUSH_INTERVAL_S = 0.25
-"""Longest time a written record may stay in the write buffer, s."""
 MAX_PACKET = 255
 """Longest packet a record holds, bytes (longer ones are cut: a conforming
 vehicle sends 31 at most)."""
@@ -75,8 +73,10 @@ class LoggedPacket:
         return self.data[1:]
 
 
-class PacketLogWriter:
+class PacketLogWriter(RecordFile):
     """Write a CRTP packet log (a new file: an old one is replaced).
+
+    Buffered and flushed as `protocol.record_file.RecordFile` says.
 
     Args:
         path: the file.
@@ -87,14 +87,7 @@ class PacketLogWriter:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        try:
-            self._file: BinaryIO | None = open(self.path, "wb")
-        except OSError as exc:
-            raise ProtocolError(f"cannot open CRTP packet log {path}: {exc}") from exc
-        self._file.write(MAGIC)
-        self._file.flush()
-        self._last_flush = time.monotonic()
-        self.records = 0
+        super().__init__(path, "wb", "CRTP packet log", header=MAGIC)
 
     def write(self, unix_time_us: int, direction: int, data: bytes) -> None:
         """Append one packet (cut to `MAX_PACKET` bytes); flush if due.
@@ -107,31 +100,10 @@ class PacketLogWriter:
         Raises:
             ProtocolError: the writer is closed, or no header byte.
         """
-        if self._file is None:
-            raise ProtocolError(f"CRTP packet log {self.path} is closed")
         if not data:
             raise ProtocolError("a CRTP packet of 0 bytes: expected a header byte")
         data = bytes(data[:MAX_PACKET])
-        self._file.write(_RECORD.pack(unix_time_us, direction, len(data)) + data)
-        self.records += 1
-        self.flush_if_due()
-
-    def flush_if_due(self) -> None:
-        """Flush if the last flush is at least `FLUSH_INTERVAL_S` old."""
-        if time.monotonic() - self._last_flush >= FLUSH_INTERVAL_S:
-            self.flush()
-
-    def flush(self) -> None:
-        """Hand every buffered record to the operating system."""
-        if self._file is not None:
-            self._file.flush()
-        self._last_flush = time.monotonic()
-
-    def close(self) -> None:
-        """Flush and close the file; idempotent."""
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        self._append(_RECORD.pack(unix_time_us, direction, len(data)) + data)
 
 
 def read_packet_log(path: str | os.PathLike[str]) -> list[LoggedPacket]:

@@ -168,7 +168,7 @@ def test_offboard_fly_says_it_in_its_preflight(monkeypatch):
     config = FlyConfig(mission="table_4_2", connect="udpin:127.0.0.1:0")
     runner = Runner(config, threading.Event(), lines.append)
     try:
-        flown = runner._plan_mission()
+        flown = runner.plan_mission()
     finally:
         runner.vehicle.close()
     assert lines[0] == ("planning table_4_2 (N = 50, fixed tf = 4 s, 1 waypoint) ...")

@@ -63,7 +63,7 @@ def test_a_torn_last_record_is_dropped_the_rest_read(tmp_path):
 
 def test_buffered_records_reach_the_file_by_the_flush_interval(tmp_path, monkeypatch):
     clock = [0.0]
-    monkeypatch.setattr("protocol.crtp.packet_log.time.monotonic", lambda: clock[0])
+    monkeypatch.setattr("protocol.record_file.time.monotonic", lambda: clock[0])
     path = tmp_path / "f.crtplog"
     log = PacketLogWriter(path)
     log.write(1, SENT, SETPOINT)
