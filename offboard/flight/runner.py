@@ -347,6 +347,10 @@ class Runner:
                 "ff_lead_s": self.ff_lead_s}  # fmt: skip
 
     def plan_mission(self) -> Plan:
+        """The mission's preflight plan with the flight's margins; no vehicle needed.
+
+        A swarm member flies its share of the joint plan instead.
+        """
         if self.member is not None:
             return self.member.mission_plan
         flown = self._with_margins()
