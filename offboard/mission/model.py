@@ -19,6 +19,7 @@ import dataclasses
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -187,19 +188,24 @@ class Mission:
         return self.tf / self.steps
 
     def with_tf(self, tf: float) -> Mission:
-        """Same mission flown in ``tf`` s, timed constraints scaled with it."""
+        """Same mission flown in ``tf`` s, timed constraints scaled with it.
+
+        A valid mission scaled in time stays valid (every time keeps its
+        share of tf), so only the new tf is checked: a tf search probes
+        this about ten times per plan and full validation cost more than
+        the probe's program (`_derived`).
+        """
+        _check(tf > 0 and math.isfinite(tf), "[time].tf", tf, "a time > 0 s")
 
         def scaled(time: float) -> float:
             return min(tf, time / self.tf * tf)
 
-        return dataclasses.replace(
+        return _derived(
             self,
             tf=tf,
-            waypoints=tuple(
-                dataclasses.replace(w, time=scaled(w.time)) for w in self.waypoints
-            ),
+            waypoints=tuple(_derived(w, time=scaled(w.time)) for w in self.waypoints),
             corridors=tuple(
-                dataclasses.replace(c, start=scaled(c.start), end=scaled(c.end))
+                _derived(c, start=scaled(c.start), end=scaled(c.end))
                 for c in self.corridors
             ),
         )
@@ -218,6 +224,21 @@ _VECTOR_FIELDS = (
     "final_velocity",
     "gravity",
 )
+
+
+_Record = TypeVar("_Record", "Mission", "Waypoint", "Corridor")
+
+
+def _derived(obj: _Record, **changes: object) -> _Record:
+    """A copy of a validated frozen record with ``changes``, not validated again.
+
+    Only for changes that keep a valid record valid (`Mission.with_tf`);
+    the arrays are shared, which is safe because they are read-only.
+    """
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
 
 
 def _frozen(values: object) -> np.ndarray:

@@ -185,15 +185,21 @@ def test_shipped_missions_with_a_jerk_limit_match_the_loop_oracle(name):
 
 
 def test_kept_solvers_give_the_one_off_solution():
-    """Solves through a workspace's kept solvers equal fresh one-off solves."""
+    """Solves through a workspace's kept solvers equal fresh one-off solves.
+
+    A tight duality gap (1e-9), so that z itself is pinned down: at the
+    planner's 1e-7 the fuel agrees to ~1e-8 but u may move by ~1e-5 along
+    a nearly flat direction of the optimum.
+    """
     m = offboard.load_mission("table_4_3")
     cache = ProgramCache()
+    tight = ClarabelSettings(tol_gap=1e-9)
     for tf in (m.tf, 0.9 * m.tf, 1.2 * m.tf, m.tf):
         mm = m.with_tf(tf)
         with cache.checkout(mm) as (ws, p):
-            kept = solve_clarabel(p, ClarabelSettings(), ws.solvers)
+            kept = solve_clarabel(p, tight, ws.solvers)
             kept_q = solve_qoco(p, slots=ws.solvers)
-        fresh = solve_clarabel(build_program(mm))
+        fresh = solve_clarabel(build_program(mm), tight)
         np.testing.assert_allclose(kept.z, fresh.z, atol=1e-7)
         assert kept_q.objective == pytest.approx(fresh.objective, rel=1e-7)
     assert cache.hits == 3

@@ -136,7 +136,8 @@ def test_generated_swarms_converge_separated_and_lossless(seed, profile, obstacl
             t = np.linspace(0.0, p.tf, p.steps * 100 + 1)
             assert np.min(m.obstacles[0].signed_distance(p.sample(t)[0])) >= 0.0
     free = sum(plan(m).fuel for m in swarm.missions)
-    assert free - 1e-6 <= sp.fuel <= free * 1.01  # the separation costs little
+    # the separation costs little; each solve's fuel is exact to ~1e-8 relative
+    assert free * (1 - 1e-6) <= sp.fuel <= free * 1.01
 
 
 @pytest.mark.parametrize("seed", [1, 5])

@@ -5,7 +5,9 @@
 and later solves of the same sparsity go through ``solver.update(q=, b=,
 A=data)``, which skips the allocation and the KKT's symbolic analysis
 (presolve is off, so updates are always allowed). A failed solve drops the
-kept solver. Clarabel takes no warm start: the iterations are unchanged.
+kept solver. Only the entries that changed since the kept solver's last
+solve are sent (partial updates). Clarabel takes no warm start: the
+iterations are unchanged.
 """
 
 from __future__ import annotations
@@ -35,10 +37,16 @@ class ClarabelSettings:
 
     Iterative refinement off halves the solve time on this problem with
     the same iterations and objective to ~1e-9 (``shared/notes/solvers.md``
-    and ``tools/bench_planner.py``).
+    and ``tools/bench_planner.py``). ``tol`` is the feasibility tolerance
+    (residuals), ``tol_gap`` the duality gap's (absolute and relative): a
+    gap of 1e-7 takes one iteration fewer than 1e-8 (486 against 522 over
+    38 shipped and generated missions) and moves the fuel by at most
+    2e-8 relative, the lossless gap to at most 1e-7 m/s^2, well inside the
+    1e-6 the planner is checked to against CVXPY.
     """
 
     tol: float = 1e-8
+    tol_gap: float = 1e-7
     max_iter: int = 100
     iterative_refinement: bool = False
     time_limit_s: float = float("inf")
@@ -49,7 +57,8 @@ def _settings(s: ClarabelSettings) -> clarabel.DefaultSettings:
     st.verbose = False
     st.max_iter = s.max_iter
     st.time_limit = s.time_limit_s
-    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = s.tol
+    st.tol_feas = s.tol
+    st.tol_gap_abs = st.tol_gap_rel = s.tol_gap
     st.iterative_refinement_enable = s.iterative_refinement
     st.presolve_enable = False  # there are no infinite rows to drop
     return st
@@ -64,6 +73,37 @@ def _cones(p: ConeProgram) -> list:
     return cones + [clarabel.SecondOrderConeT(d) for d in p.soc_dims]
 
 
+@dataclass
+class _Kept:
+    """A kept solver and the data it holds (copies), to send only what changed."""
+
+    solver: clarabel.DefaultSolver
+    q: np.ndarray
+    b: np.ndarray
+    a_data: np.ndarray
+
+    def update(self, p: ConeProgram) -> None:
+        """Give the solver ``p``'s data, only the entries that differ.
+
+        A tf probe changes ``q``, the ``dt`` entries of ``A`` (a fifth of
+        them) and a few of ``b``; a replan from a new state a few of ``b``;
+        a repeated plan nothing. Clarabel takes partial updates as
+        (indices, values) and scales them with its kept equilibration, the
+        same as a full update, in less time (0.03 against 0.08 ms for
+        ``A`` at N = 50).
+        """
+        changes: dict[str, object] = {}
+        if not np.array_equal(p.q, self.q):
+            changes["q"] = p.q
+        for name, new, old in (("b", p.b, self.b), ("A", p.A.data, self.a_data)):
+            diff = np.flatnonzero(new != old)
+            if diff.size:
+                changes[name] = new if 2 * diff.size > new.size else (diff, new[diff])
+        if changes:
+            self.solver.update(**changes)
+        self.q, self.b, self.a_data = p.q.copy(), p.b.copy(), p.A.data.copy()
+
+
 def _solver(
     p: ConeProgram, settings: ClarabelSettings, slots: dict | None
 ) -> clarabel.DefaultSolver:
@@ -71,13 +111,13 @@ def _solver(
     key = ("clarabel", settings)
     kept = None if slots is None else slots.get(key)
     if kept is not None:
-        kept.update(q=p.q, b=p.b, A=p.A.data)
-        return kept
+        kept.update(p)
+        return kept.solver
     n = p.shape[1]
     P = p.P if p.P is not None else sp.csc_matrix((n, n))
     solver = clarabel.DefaultSolver(P, p.q, p.A, p.b, _cones(p), _settings(settings))
     if slots is not None and p.P is None:
-        slots[key] = solver
+        slots[key] = _Kept(solver, p.q.copy(), p.b.copy(), p.A.data.copy())
     return solver
 
 
