@@ -10,20 +10,24 @@ legacy setpoints a client sends, from the true state (the emulator's
     F = m (a_des - g)                                (thrust vector, N)
 
 tilted at most ``TILT_MAX`` and turned into roll, legacy pitch, a yaw rate
-holding the heading, and a thrust command through the profile's thrust
-map. HOLD keeps the position where it started; LAND keeps x, y and
-descends at ``DESCENT_RATE`` until the ground.
+holding the heading, and a thrust command through the vehicle's own
+command -> thrust path (`sitl.px4.thrust_command`: the profile's map on the
+ideal vehicle; with realism, the battery-compensated line or the map at the
+cell's voltage), so the hover it holds is level. HOLD keeps the position
+where it started; LAND keeps x, y and descends at ``DESCENT_RATE`` until
+the ground.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from protocol.frames import GRAVITY_M_S2, wrap_pi
 from sitl.firmware.commander import LegacySetpoint
-from sitl.firmware.thrust_map import command_for_thrust, thrust_function
+from sitl.physics.realism import Realism
 from sitl.profile import Profile
+from sitl.px4.thrust_command import VehicleThrust
 
 KP = 4.0
 """Position gain, 1/s^2."""
@@ -60,8 +64,14 @@ def setpoint_toward(
     target_position: Sequence[float],
     target_velocity: Sequence[float],
     target_yaw: float,
+    command_for: Callable[[float], float] | None = None,
 ) -> LegacySetpoint:
-    """The legacy setpoint that flies toward the target state (world, z up)."""
+    """The legacy setpoint that flies toward the target state (world, z up).
+
+    ``command_for``: one motor's thrust (N) -> its command (counts), the
+    vehicle's (`sitl.px4.thrust_command.VehicleThrust.command_for`); None:
+    the profile's ideal map.
+    """
     accel = [
         KP * (target_position[i] - position[i])
         + KD * (target_velocity[i] - velocity[i])
@@ -73,14 +83,14 @@ def setpoint_toward(
     pitch_nose_down = math.atan2(forward, fz)
     roll = math.atan2(-left, math.hypot(forward, fz))  # right side down +
     total = math.sqrt(fx * fx + fy * fy + fz * fz)
-    tm = profile.thrust_map
-    per_motor = min(total / 4.0, thrust_function(tm)(float(tm.command_max)))
+    if command_for is None:
+        command_for = VehicleThrust(profile, Realism()).command_for
     heading_error = wrap_pi(target_yaw - yaw)
     return LegacySetpoint(
         roll_deg=math.degrees(roll),
         pitch_deg=-math.degrees(pitch_nose_down),  # legacy pitch: nose up +
         yaw_rate_deg_s=-math.degrees(YAW_GAIN * heading_error),  # clockwise +
-        thrust=int(min(60000, round(command_for_thrust(tm, per_motor)))),
+        thrust=int(min(60000, round(command_for(total / 4.0)))),
     )
 
 

@@ -16,12 +16,17 @@ the normalized thrust that holds the vehicle's weight (its hover command,
 m g through its own thrust map, over the 60000 of full thrust,
 `protocol.thrust`), and ``MC_ROLL_P`` / ``MC_PITCH_P``, the angle loops'
 proportional gains (1/s: deg/s per deg, as rad/s per rad in PX4).
+
+With realism on, ``MPC_THR_HOVER`` is the hover command of the vehicle as it
+is (`sitl.px4.thrust_command`: cf21's battery-compensated line, or the
+uncompensated map at the voltage the cell holds under the hover load at its
+present charge), read anew on every request: it rises as the cell drains.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from protocol.thrust import LEGACY_THRUST_FULL
 from sitl.firmware.thrust_map import hover_command
@@ -92,8 +97,23 @@ def px4_params(profile: Profile) -> dict[str, float]:
 class ParamTable:
     """Name -> value, with the failsafe timeouts writable."""
 
-    def __init__(self, profile: Profile, failsafe: FailsafeConfig):
+    def __init__(
+        self,
+        profile: Profile,
+        failsafe: FailsafeConfig,
+        hover_command: Callable[[], float] | None = None,
+    ):
+        """The table of ``profile``.
+
+        Args:
+            profile: the vehicle.
+            failsafe: the settable timeouts' initial values.
+            hover_command: the vehicle's hover command now, counts
+                (`sitl.px4.thrust_command.VehicleThrust.hover_command`);
+                None: the profile's ideal map, fixed.
+        """
         self._fixed = profile_params(profile)
+        self._hover = hover_command
         self.failsafe = failsafe
 
     def values(self) -> dict[str, float]:
@@ -102,6 +122,8 @@ class ParamTable:
             name: float(getattr(self.failsafe, field))
             for name, field in WRITABLE.items()
         }
+        if self._hover is not None:
+            live["MPC_THR_HOVER"] = self._hover() / LEGACY_THRUST_FULL
         return self._fixed | live
 
     def set(self, name: str, value: float) -> bool:

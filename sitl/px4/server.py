@@ -68,6 +68,7 @@ from sitl.px4.state_machine import (
     StateMachine,
     Verdict,
 )
+from sitl.px4.thrust_command import VehicleThrust
 from sitl.vehicle import Vehicle
 
 CONTROL_PERIOD_S = 0.01
@@ -138,7 +139,11 @@ class VehicleServer:
         self.config = config
         self.estimate = estimate
         self.sm = StateMachine(config.failsafe)
-        self.params = ParamTable(vehicle.profile, config.failsafe)
+        self.params = ParamTable(
+            vehicle.profile,
+            config.failsafe,
+            lambda: VehicleThrust.of(vehicle).hover_command(),
+        )
         self.rejected: Counter[str] = Counter()
         self.intervals = dict(telemetry.DEFAULT_INTERVALS_S)
         self._next_due = {name: 0.0 for name in self.intervals}
@@ -259,7 +264,8 @@ class VehicleServer:
         return MavResult.ACCEPTED
 
     def _param_list(self, rx: Received, now: float) -> list[Outgoing]:
-        return [self._param_value(name) for name in self.params.values()]
+        values = self.params.values()  # one reading: the hover is live
+        return [self._param_value(name, values) for name in values]
 
     def _param_read(self, rx: Received, now: float) -> list[Outgoing]:
         msg: ParamRequestRead = rx.message  # type: ignore[assignment]
@@ -284,8 +290,8 @@ class VehicleServer:
             out = self._text(now, "param", f"parameter {msg.param_id} is read-only")
         return [self._param_value(msg.param_id), *out]
 
-    def _param_value(self, name: str) -> Outgoing:
-        values = self.params.values()
+    def _param_value(self, name: str, values: dict | None = None) -> Outgoing:
+        values = self.params.values() if values is None else values
         names = list(values)
         return Outgoing(
             ParamValue(
@@ -405,8 +411,9 @@ class VehicleServer:
         else:
             target, target_vel = self._hold, (0.0, 0.0, 0.0)
         return autopilot.setpoint_toward(
-            v.profile, pos, vel, v.euler_world()[2], target, target_vel, self._hold_yaw
-        )
+            v.profile, pos, vel, v.euler_world()[2], target, target_vel,
+            self._hold_yaw, VehicleThrust.of(v).command_for,
+        )  # fmt: skip
 
     # ---- telemetry ---------------------------------------------------------
 
