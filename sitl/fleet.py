@@ -24,6 +24,13 @@ whose link is ``none`` speaks CRTP only, as a lone ``sitl --link none``
 does: no MAVLink socket, no PX4 state machine or control tick, its motors
 enabled at boot (a Crazyflie 2 auto-arms) and owned by its CRTP port.
 
+Realism (`sitl.physics.realism`): every vehicle has the effects of
+``realism``, as a lone ``sitl`` with the same flags, each with its own
+noise (vehicle k's generator is seeded ``seed + k``, so its IMU noise and
+bias, mocap and estimate noise are its own), its own cell (``battery_soc``
+at boot) and, with ``latency``, its profile's lab latencies on its mocap and
+on its link (one link: the first vehicle's).
+
 Contact: when two vehicles' centres come closer than ``contact_radius_m``
 both crash: the state machine is disarmed by force and the vehicle latches
 ``crashed`` (motors cut, the vehicle falls; arming is refused from then on),
@@ -36,6 +43,7 @@ from __future__ import annotations
 import select
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,12 +56,15 @@ from sitl.clock import VehicleClock
 from sitl.crtp.endpoint import CrtpEndpoint
 from sitl.crtp.no_mavlink import NONE_URL, NoMavlinkLink
 from sitl.crtp.transport import offset_url
+from sitl.link.impaired_link import ImpairedLink
+from sitl.link.impairment import ImpairmentConfig
 from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
 from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
+from sitl.physics.realism import Realism
 from sitl.profile import load_profile
 from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
-from sitl.runner import MAX_TICKS_PER_PASS
+from sitl.runner import MAX_TICKS_PER_PASS, lab_latencies
 from sitl.vehicle import Vehicle
 
 
@@ -84,6 +95,10 @@ class FleetConfig:
     signing_key: Path | None = None
     duration_s: float = float("inf")
     seed: int | None = None
+    realism: Realism = field(default_factory=Realism)
+    """Every vehicle's realism effects (`sitl.physics.realism`); none: ideal."""
+    battery_soc: float | None = None
+    """Every cell's charge at boot, 0 ... 1 (None: the profiles'; ``battery``)."""
 
     def __post_init__(self) -> None:
         ids = [v.system_id for v in self.vehicles]
@@ -112,15 +127,19 @@ class _Member:
     ):
         seed = None if config.seed is None else config.seed + index
         self.spec = spec
-        self.vehicle = v = Vehicle(
-            load_profile(spec.profile), spec.start_world, seed=seed
+        profile = load_profile(spec.profile)
+        mocap, lab_link = lab_latencies(
+            config.realism, profile, config.mocap, ImpairmentConfig()
         )
+        self.vehicle = v = Vehicle(profile, spec.start_world, seed=seed,
+                                   realism=config.realism,
+                                   battery_soc=config.battery_soc)  # fmt: skip
         self.estimate = StateEstimate(config.estimate, seed=seed)
         self.estimate.observe(v.t, v.position_world, v.velocity_world)
         self.server = VehicleServer(
             self.vehicle, ServerConfig(system_id=spec.system_id), self.estimate
         )
-        self.mocap = Mocap(config.mocap, seed=seed)
+        self.mocap = Mocap(mocap, seed=seed)
         ids = self.server.config
         self.codec = Codec(ids.system_id, ids.component_id, signing)
         self.mocap_codec = Codec(ids.system_id, ids.mocap_component_id, signing)
@@ -128,7 +147,8 @@ class _Member:
         if not self.speaks_mavlink:
             link = NoMavlinkLink()
             v.set_motors_enabled(True)  # no PX4 layer: a CF2 auto-arms
-        self.link = link or UdpLink(spec.link, self.codec)
+        self.link = link or open_link(spec.link, self.codec, lab_link,
+                                      lambda: v.t, seed)  # fmt: skip
         self.crtp = None
         if config.crtp is not None:
             url = offset_url(config.crtp, index)
@@ -141,6 +161,19 @@ class _Member:
             self.link.send(
                 o.message, via=self.mocap_codec if o.from_mocap else self.codec
             )
+
+
+def open_link(
+    url: str,
+    codec: Codec,
+    impairment: ImpairmentConfig,
+    now: Callable[[], float],
+    seed: int | None,
+) -> UdpLink:
+    """A vehicle's UDP link; delayed as ``impairment`` says if it is active."""
+    if not impairment.active:
+        return UdpLink(url, codec)
+    return ImpairedLink(url, codec, None, impairment, now, seed)
 
 
 def _log(t: float, text: str) -> None:
@@ -161,7 +194,10 @@ class Fleet:
         if config.one_link:
             first = config.vehicles[0]
             codec = Codec(first.system_id, MavComponent.AUTOPILOT, signing)
-            shared = UdpLink(first.link, codec)
+            _, lab_link = lab_latencies(config.realism, load_profile(first.profile),
+                                        MocapConfig(), ImpairmentConfig())  # fmt: skip
+            shared = open_link(first.link, codec, lab_link, lambda: self.t,
+                               config.seed)  # fmt: skip
         self.members = [
             _Member(spec, shared, signing, config, k)
             for k, spec in enumerate(config.vehicles)
@@ -263,7 +299,8 @@ class Fleet:
             _log(0.0, f"vehicle {m.spec.system_id}: {m.vehicle.profile.name} at "
                       f"{m.spec.start_world} on {where}")  # fmt: skip
         _log(0.0, f"{len(self.members)} vehicles at {c.speed:g}x, "
-                  f"contact radius {c.contact_radius_m:g} m")  # fmt: skip
+                  f"contact radius {c.contact_radius_m:g} m, "
+                  f"{c.realism.label}")  # fmt: skip
         step = MAX_TICKS_PER_PASS * Vehicle.DT
         try:
             while not (stop and stop.is_set()) and self.t < c.duration_s:

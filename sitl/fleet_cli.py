@@ -8,7 +8,9 @@ Vehicle k (1..M) gets system id k, the k-th start and the k-th link; without
 multi-vehicle convention). ``--one-link`` puts every vehicle on ``--link``
 (one socket; messages are routed by target system id). ``--link none``
 (with ``--crtp``): every vehicle speaks CRTP only, vehicle k on the CRTP
-port + k - 1.
+port + k - 1. The realism flags (``--ideal``, ``--realistic``, ``--realism``,
+``--battery-soc``, default ``$SITL_REALISM``) apply to every vehicle, as to
+one (`sitl.fleet`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from sitl.crtp.no_mavlink import NONE_URL
 from sitl.fleet import FleetConfig, FleetVehicle
 from sitl.physics.contact import DEFAULT_RADIUS_M
 from sitl.physics.mocap import MocapConfig
+from sitl.physics.realism import realism_from_args
 
 
 def add_fleet_arguments(p: argparse.ArgumentParser) -> None:
@@ -112,4 +115,6 @@ def fleet_config_from_args(a: argparse.Namespace) -> FleetConfig:
         signing_key=a.signing_key,
         duration_s=a.duration,
         seed=a.seed,
+        realism=realism_from_args(a),
+        battery_soc=a.battery_soc,
     )

@@ -86,20 +86,30 @@ class SitlConfig:
     """``udpout:HOST:PORT``: the mocap ODOMETRY goes there, not on ``link``."""
 
 
-def with_lab_latency(config: SitlConfig, profile: Profile) -> SitlConfig:
-    """``config`` with the profile's lab latencies where it asks for none.
+def lab_latencies(
+    realism: Realism, profile: Profile, mocap: MocapConfig, link: ImpairmentConfig
+) -> tuple[MocapConfig, ImpairmentConfig]:
+    """The mocap and link with the profile's lab latencies where they ask for none.
 
     The realism effect ``latency``: a motion-capture latency of 0 becomes the
     lab's, and so does a link latency of 0 (both ways); others are kept.
+    Without the effect both come back as given.
     """
-    if not config.realism.latency:
-        return config
+    if not realism.latency:
+        return mocap, link
     lab = profile.realism.lab
-    mocap, link = config.mocap, config.link_impairment
     if mocap.latency_s == 0.0:
         mocap = replace(mocap, latency_s=lab.mocap_latency_s)
     if link.latency_s == 0.0:
         link = replace(link, latency_s=lab.link_latency_s)
+    return mocap, link
+
+
+def with_lab_latency(config: SitlConfig, profile: Profile) -> SitlConfig:
+    """``config`` with the profile's lab latencies where it asks for none."""
+    mocap, link = lab_latencies(
+        config.realism, profile, config.mocap, config.link_impairment
+    )
     return replace(config, mocap=mocap, link_impairment=link)
 
 
