@@ -11,9 +11,14 @@ without it ``--profile NAME``, the Crazyflie of that thrust map (default
 ``--position auto|mocap|vehicle``; over CRTP ``--mocap udpin:HOST:PORT``
 takes a lab's motion-capture ODOMETRY from its own socket, flies on it and
 forwards it to the Crazyflie as external position. Progress goes to
-stderr, the summary to stdout (``--json``: one object). Exit codes: 0
-completed, 130 interrupted (landed first), 1 any other outcome, 2 bad input
-(a mission that does not fit the vehicle included).
+stderr, the summary to stdout (``--json``: one object). The mission is
+planned with the flight's margins before the vehicle is dialled; a fixed-tf
+mission feasible as written but not with them ends ``margins_infeasible``
+with the minimum tf under them, and ``--stretch`` flies it at that tf + 1 %
+(`offboard.flight_plan.stretch`). Exit codes: 0 completed, 130 interrupted
+(landed first), 3 solver trouble in planning (``solver_failed``), 1 any
+other outcome, 2 bad input (a mission that does not fit the vehicle
+included).
 """
 
 from __future__ import annotations
@@ -82,6 +87,13 @@ def add_fly_parser(sub) -> None:
     f.add_argument("--yaw", choices=[m.name.lower() for m in YawMode], default="hold")
     f.add_argument("--json", action="store_true", help="print the summary as JSON")
     f.add_argument("--record", type=Path, help="write a Rerun recording (.rrd)")
+    f.add_argument(
+        "--stretch",
+        action="store_true",
+        help="a fixed-tf mission infeasible with the flight's margins (outcome "
+        "margins_infeasible): fly it at the minimum tf under them + 1 %%, "
+        "waypoint and corridor times scaled with tf; else no effect",
+    )
     f.add_argument("--viewer", help="also stream live to a Rerun viewer at this URL")
     _replan_flags(f)
 
@@ -160,7 +172,7 @@ def run_fly(args: argparse.Namespace) -> int:
         signing_key=args.signing_key, yaw_mode=YawMode[args.yaw.upper()],
         record=args.record, viewer=args.viewer,
         position=PositionSource(args.position), vehicle=args.vehicle,
-        mocap=args.mocap,
+        mocap=args.mocap, stretch=args.stretch,
     )  # fmt: skip
     stop = threading.Event()
     try:

@@ -31,6 +31,8 @@ class FlyConfig:
     thrust_margin: float = 0.1
     jerk_max: float = 7.0  # m/s^3: the plans' thrust-vector rate (with_margins)
     tilt_margin_deg: float = 5.0
+    stretch: bool = False  # a fixed tf infeasible with the margins: fly the minimum
+    # tf under them + 1 % (offboard.flight_plan.stretch), timed constraints scaled
     record: Path | None = None
     viewer: str | None = None
     connect_timeout_s: float = 10.0

@@ -19,6 +19,15 @@ class Outcome(enum.Enum):
     converged, or the vehicle far from the start."""
     PLAN_INFEASIBLE = "plan_infeasible"
     """The mission, take-off or landing could not be planned."""
+    MARGINS_INFEASIBLE = "margins_infeasible"
+    """The mission is feasible as written (``offboard plan`` solves it) but not
+    with the flight's margins (thrust margin, tilt margin, jerk limit); the
+    reason gives the minimum tf under the margins, and ``offboard fly
+    --stretch`` flies a fixed-tf mission at it. Nothing was armed."""
+    SOLVER_FAILED = "solver_failed"
+    """The solver stopped without an answer while planning the flight (the
+    mission, a diagnosis, the minimum-tf search, take-off or landing): no
+    plan to fly, nothing armed. Exit code 3, as ``offboard plan``'s."""
     OFFBOARD_REJECTED = "offboard_rejected"
     """The vehicle refused OFFBOARD within the deadline."""
     ARM_REJECTED = "arm_rejected"
@@ -46,10 +55,13 @@ class Outcome(enum.Enum):
 
     @property
     def exit_code(self) -> int:
-        """0 for COMPLETED, 130 for INTERRUPTED (as a shell reports SIGINT), else 1."""
-        if self is Outcome.COMPLETED:
-            return 0
-        return 130 if self is Outcome.INTERRUPTED else 1
+        """0 completed, 130 interrupted (as for SIGINT), 3 solver_failed, else 1.
+
+        3 is ``offboard plan``'s code for solver trouble.
+        """
+        codes = {Outcome.COMPLETED: 0, Outcome.INTERRUPTED: 130,
+                 Outcome.SOLVER_FAILED: 3}  # fmt: skip
+        return codes.get(self, 1)
 
 
 class FlightEnded(Exception):

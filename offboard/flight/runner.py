@@ -71,7 +71,12 @@ from offboard.flight_plan import (
     build_flight,
     hold_at_start,
     with_jerk_limit,
-    with_margins,
+)
+from offboard.flight_plan.stretch import (
+    FlownPlan,
+    Margins,
+    MarginsInfeasible,
+    plan_with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
 from offboard.guidance.step import Guidance, Setpoint
@@ -79,7 +84,7 @@ from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission, resolve_mission
 from offboard.mission.model import Mission, MissionError
 from offboard.mission.vehicle_check import check_flown_vehicle
-from offboard.planning import InfeasibleMission, Plan, SolverFailed, plan
+from offboard.planning import InfeasibleMission, Plan, PlanningError, SolverFailed
 from offboard.planning.progress import announce_if_slow, mission_line
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
@@ -170,6 +175,7 @@ class Runner:
         self._flight_t0 = 0.0
         self._next_progress = 0.0
         self._flown: Mission | None = None
+        self._planned: FlownPlan | None = None  # plan_mission's, once planned
         self._source_info: dict[str, object] = {}
 
     @property
@@ -241,6 +247,7 @@ class Runner:
         """Fly; return the summary. Never raises for a fault."""
         outcome = Outcome.COMPLETED
         try:
+            self.plan_mission()  # before connecting: no vehicle waits for a refusal
             self.phases.connect()
             self._read_vehicle()
             self._preflight()
@@ -308,11 +315,7 @@ class Runner:
             return
         est = self.session.estimate(self.session.now())
         ground = self._ground_position(est.position_world)
-        try:
-            self.flight = build_flight(self._limited(), mission_plan, ground,
-                                       self.config.hold_s)  # fmt: skip
-        except InfeasibleMission as exc:
-            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
+        self.flight = self.plan_flight(mission_plan, ground)
         if self.member is not None:  # hover at the start until the swarm starts
             self.flight = hold_at_start(self.flight, self.mission.start_position)
         self.log.fuel_planned = mission_plan.fuel
@@ -349,26 +352,76 @@ class Runner:
     def plan_mission(self) -> Plan:
         """The mission's preflight plan with the flight's margins; no vehicle needed.
 
-        A swarm member flies its share of the joint plan instead.
+        Planned once (`run` plans before connecting; later calls return the
+        same plan). A fixed-tf mission feasible as written but not with the
+        margins ends MARGINS_INFEASIBLE with the minimum tf under them, or
+        with ``--stretch`` (`FlyConfig.stretch`) is flown at that tf
+        (`offboard.flight_plan.stretch`): ``self.mission`` becomes the
+        mission at the tf flown, and one progress line says so. A swarm
+        member flies its share of the joint plan instead.
+
+        Raises:
+            FlightEnded: PLAN_INFEASIBLE (infeasible as written: the
+                diagnosis ``offboard plan`` gives), MARGINS_INFEASIBLE, or
+                SOLVER_FAILED (solver trouble in the plan, the diagnosis or
+                the minimum-tf search).
         """
         if self.member is not None:
             return self.member.mission_plan
-        flown = self._with_margins()
-        self._flown = flown
+        if self._planned is None:
+            self._planned = self._plan_with_margins()
+            self._flown = self._planned.flown
+            stretched_from = self._planned.stretched_from
+            if stretched_from is not None:
+                self.mission = self._planned.written
+                self.progress(
+                    f"--stretch: tf {stretched_from:g} s -> {self.mission.tf:g} s "
+                    "(the minimum under the flight's margins + 1 %; waypoint "
+                    "and corridor times scaled with it)"
+                )
+        return self._planned.plan
+
+    def _plan_with_margins(self) -> FlownPlan:
+        """`plan_with_margins` of the mission, its failures as a named outcome."""
+        margins = self._margins()
+        flown = margins.apply(self.mission)
         try:
             with announce_if_slow(mission_line(flown), self.progress):
-                return plan(flown)  # a line on stderr if it takes over 1 s
-        except InfeasibleMission as exc:
-            raise FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc)) from None
-        except SolverFailed as exc:  # numerical trouble: no plan to fly
-            raise FlightEnded(Outcome.PREFLIGHT_FAILED, str(exc)) from None
+                return plan_with_margins(self.mission, margins, self.config.stretch)
+        except MarginsInfeasible as exc:
+            raise FlightEnded(Outcome.MARGINS_INFEASIBLE, str(exc)) from None
+        except (PlanningError, MissionError) as exc:
+            raise self._planning_ended(exc, "mission") from None
+
+    def plan_flight(self, mission_plan: Plan, ground: np.ndarray | None) -> FlightPlan:
+        """Take-off (from ``ground``), the mission, hold and landing (`build_flight`).
+
+        Raises:
+            FlightEnded: PLAN_INFEASIBLE or SOLVER_FAILED (take-off or landing).
+        """
+        try:
+            return build_flight(self._limited(), mission_plan, ground,
+                                self.config.hold_s)  # fmt: skip
+        except (PlanningError, MissionError) as exc:
+            raise self._planning_ended(exc, "take-off and landing") from None
+
+    @staticmethod
+    def _planning_ended(exc: Exception, what: str) -> FlightEnded:
+        """A planner's exception as the flight's end: infeasible, or solver trouble."""
+        if isinstance(exc, InfeasibleMission | MissionError):
+            return FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc))
+        if isinstance(exc, SolverFailed):  # no plan to fly; the program not saved
+            return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: solver trouble: {exc}")
+        return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: planner trouble: {exc}")
+
+    def _margins(self) -> Margins:
+        """The flight's thrust, tilt and jerk margins (`FlyConfig`)."""
+        c = self.config
+        return Margins(c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max)
 
     def _with_margins(self) -> Mission:
         """The mission as flown: the flight's thrust, tilt and jerk margins."""
-        c = self.config
-        return with_margins(
-            self.mission, c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max
-        )
+        return self._margins().apply(self.mission)
 
     def _limited(self) -> Mission:
         """The mission with the flight's jerk limit: for take-off and landing."""

@@ -60,3 +60,12 @@ def with_jerk_limit(mission: Mission, jerk_max: float) -> Mission:
     v = mission.vehicle
     limited = dataclasses.replace(v, jerk_max=min(v.jerk_max, jerk_max))
     return dataclasses.replace(mission, vehicle=limited)
+
+
+def describe_margins(thrust_margin: float, tilt_margin: float, jerk_max: float) -> str:
+    """The flight's margins in words, for a message (share, rad, m/s^3)."""
+    jerk = "none" if math.isinf(jerk_max) else f"{jerk_max:g} m/s^3"
+    return (
+        f"thrust margin {100 * thrust_margin:g} % of the range at each end, "
+        f"tilt margin {math.degrees(tilt_margin):g} deg, jerk limit {jerk}"
+    )
