@@ -43,7 +43,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"render_recording: cannot render here: {reason}", file=sys.stderr)
         return 2
     with viewer_session(args.recording) as session:
+        opened = session.opened_at_s
         result = render_tabs(session, args.out, args.at)
+    if opened is not None:
+        print(f"opened with the time cursor at {opened:.2f} s")
     for path in result.screenshots:
         print(f"wrote {path}")
     print(f"3D view background share: {result.scene_blank_fraction:.3f}")

@@ -17,29 +17,22 @@ file written when the recorder closes has the flown ones
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from offboard.recording.framing import Camera, fit_camera
 from offboard.recording.paths import AXES, EULER, TIMELINE, FloatArray
 
 SEGMENTS_PATH = "/flight/segment"
 """The segments lane: a StateChange at each segment's start (its name)."""
 SUMMARY_PATH = "/metadata/summary"
 """The summary panel: Markdown with the rounded numbers."""
-EYE_DIRECTION = np.array([-0.45, -1.0, 0.75])
-"""Where the camera sits from the framed volume's centre (world, unnormalized):
-south-south-west and above, so x runs left to right and z up."""
-FIELD_OF_VIEW_RAD = np.radians(55.0)
-"""The viewer's vertical field of view, rad (for the framing distance)."""
-FRAMING_MARGIN = 1.1
-"""The eye this much farther than a tight fit, so the room shows around."""
 LANE_SHARE = 0.11
 """The segments lane's share of a tab's height (a readable strip)."""
-MIN_FRAMED_M = 0.6
-"""Smallest framed extent, m (a hover still shows the vehicle in context)."""
 ERROR_HEADROOM = 1.25
 """The error plot spans this times the mission segment's largest error."""
 
@@ -49,40 +42,34 @@ class LayoutFacts:
     """What the default layout is fitted to (world frame, m; vehicle ns).
 
     Attributes:
-        lower, upper: corners (3,) of the volume to frame (the flown path,
-            else the planned one), or None for the viewer's own framing.
+        framed: the points (n, 3) the 3D view is fitted to (the flown path,
+            else the planned one; `offboard.recording.framing`), or None
+            for the viewer's own framing.
         mission_ns: (start, end) of the mission segment, vehicle ns, or None.
         error_max_m: the largest tracking error in the mission segment, m,
             or None (the plot then scales itself).
+        legends: plot origin -> legend corner, for the plots that show
+            one (`offboard.recording.plot_marks`), or None: each tab's
+            first plot, top left.
         live: the recording is being written (the views follow the newest
             data) rather than closed (it plays from take-off).
     """
 
-    lower: FloatArray | None = None
-    upper: FloatArray | None = None
+    framed: FloatArray | None = None
     mission_ns: tuple[int, int] | None = None
     error_max_m: float | None = None
     live: bool = True
+    legends: Mapping[str, str] | None = None
 
 
-def framing_eye(lower: FloatArray, upper: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """A camera that fits a box in the view.
-
-    Args:
-        lower: the box's lower corner (3,), world m.
-        upper: the box's upper corner (3,), world m.
-
-    Returns:
-        (eye position, look target), world m: the target is the box's
-        centre, the eye along `EYE_DIRECTION` at the distance where the
-        box's bounding sphere fills the vertical field of view.
-    """
-    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    centre = (lower + upper) / 2
-    radius = max(float(np.linalg.norm(upper - lower)) / 2, MIN_FRAMED_M / 2)
-    distance = FRAMING_MARGIN * radius / np.sin(FIELD_OF_VIEW_RAD / 2)
-    direction = EYE_DIRECTION / np.linalg.norm(EYE_DIRECTION)
-    return centre + distance * direction, centre
+def orbital_eye(camera: Camera) -> rrb.EyeControls3D:
+    """The blueprint's orbital eye of a fitted `Camera` (z up)."""
+    return rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        position=camera.position,
+        look_target=camera.target,
+        eye_up=[0.0, 0.0, 1.0],
+    )
 
 
 def _scene(facts: LayoutFacts) -> rrb.Spatial3DView:
@@ -92,15 +79,7 @@ def _scene(facts: LayoutFacts) -> rrb.Spatial3DView:
         start=rrb.TimeRangeBoundary.infinite(),
         end=rrb.TimeRangeBoundary.cursor_relative(),
     )
-    eye = None
-    if facts.lower is not None and facts.upper is not None:
-        position, target = framing_eye(facts.lower, facts.upper)
-        eye = rrb.EyeControls3D(
-            kind=rrb.Eye3DKind.Orbital,
-            position=position,
-            look_target=target,
-            eye_up=[0.0, 0.0, 1.0],
-        )
+    eye = None if facts.framed is None else orbital_eye(fit_camera(facts.framed))
     return rrb.Spatial3DView(
         name="flight (world ENU, m)",
         origin="/world",
@@ -115,73 +94,107 @@ def _lane() -> rrb.StateTimelineView:
     return rrb.StateTimelineView(name="segments", origin=SEGMENTS_PATH)
 
 
-def _plot(
-    name: str,
-    origin: str,
-    legend: bool,
-    axis_y: rrb.ScalarAxis | None = None,
-    corner: str = "LeftTop",
-) -> rrb.TimeSeriesView:
-    """One time-series view; only the first of a tab shows its legend.
+PlotTab = tuple[str, tuple[tuple[str, str], ...], bool]
+"""A tab of plots: its name, its (origin, title) plots, whether they share
+one legend (the same series on each)."""
 
-    The legend sits in ``corner``, where the flight leaves the plot empty
-    (before take-off the series are flat at their start values).
+
+def _axis_plots(quantity: str, unit: str) -> tuple[tuple[str, str], ...]:
+    return tuple((f"/series/{quantity}/{a}", f"{quantity} {a} ({unit})") for a in AXES)
+
+
+PLOT_TABS: tuple[PlotTab, ...] = (
+    ("position", _axis_plots("position", "m"), True),
+    ("velocity", _axis_plots("velocity", "m/s"), True),
+    (
+        "tracking",
+        (
+            ("/series/error", "tracking error, reference - estimate (m)"),
+            ("/flight/reference/position", "reference position (m)"),
+            ("/series/thrust", "thrust |u| and sigma (m/s^2)"),
+        ),
+        False,
+    ),
+    (
+        "attitude",
+        tuple((f"/series/attitude/{e}", f"{e} (deg, world FLU)") for e in EULER),
+        True,
+    ),
+    (
+        "u",
+        (
+            *_axis_plots("u", "m/s^2"),
+            ("/series/thrust_normalized", "thrust, MAVLink 0..1 (-)"),
+        ),
+        False,
+    ),
+)
+"""The tabs of time-series views, on vehicle time, each under the lane."""
+
+
+def plot_origins() -> list[str]:
+    """Every time-series view's origin, in tab order."""
+    return [origin for _, plots, _ in PLOT_TABS for origin, _ in plots]
+
+
+def legend_tabs() -> list[tuple[list[str], bool]]:
+    """Per tab: the origins of the plots that may show a legend, shared or not.
+
+    The u tab shares one legend among u x, y, z; its thrust plot (one
+    series, named in its title) shows none, nor does the reference plot
+    (its x, y, z colours are the error plot's, just above it).
     """
+    silent = ("/series/thrust_normalized", "/flight/reference/position")
+    tabs = []
+    for name, plots, shared in PLOT_TABS:
+        origins = [o for o, _ in plots if o not in silent]
+        tabs.append((origins, shared or name == "u"))
+    return tabs
+
+
+def default_legends() -> dict[str, str]:
+    """Legend corners without the flight's data: each tab's first plot."""
+    return {origins[0]: "LeftTop" for origins, _ in legend_tabs()}
+
+
+def error_range(error_max_m: float | None) -> tuple[float, float] | None:
+    """The error plot's fixed range (lo, hi), m, or None (it scales itself).
+
+    The mission segment's largest error with `ERROR_HEADROOM`.
+    """
+    if error_max_m is None or not np.isfinite(error_max_m):
+        return None
+    top = max(ERROR_HEADROOM * error_max_m, 0.005)
+    return (-top, top)
+
+
+def _plot(origin: str, title: str, facts: LayoutFacts) -> rrb.TimeSeriesView:
+    """One time-series view on the global time axis; its legend where placed."""
+    legends = default_legends() if facts.legends is None else facts.legends
+    axis_y = None
+    if origin == "/series/error" and error_range(facts.error_max_m) is not None:
+        axis_y = rrb.ScalarAxis(range=error_range(facts.error_max_m), zoom_lock=False)
     return rrb.TimeSeriesView(
-        name=name,
+        name=title,
         origin=origin,
-        plot_legend=rrb.PlotLegend(corner=corner, visible=legend),
+        plot_legend=rrb.PlotLegend(
+            corner=legends.get(origin, "LeftTop"), visible=origin in legends
+        ),
         axis_x=rrb.TimeAxis(link="LinkToGlobal"),
         axis_y=axis_y,
     )
 
 
-def _tab(name: str, plots: list[rrb.TimeSeriesView]) -> rrb.Vertical:
+def _tab(tab: PlotTab, facts: LayoutFacts) -> rrb.Vertical:
     """A tab: the segments lane over its plots."""
+    name, plots, _ = tab
     lane = LANE_SHARE / (1 - LANE_SHARE) * len(plots)
     return rrb.Vertical(
-        _lane(), *plots, row_shares=[lane] + [1] * len(plots), name=name
+        _lane(),
+        *[_plot(origin, title, facts) for origin, title in plots],
+        row_shares=[lane] + [1] * len(plots),
+        name=name,
     )
-
-
-def _axis_tab(quantity: str, unit: str) -> rrb.Vertical:
-    """One time-series view per axis of ``/series/<quantity>``."""
-    plots = [
-        _plot(f"{quantity} {a} ({unit})", f"/series/{quantity}/{a}", legend=(i == 0))
-        for i, a in enumerate(AXES)
-    ]
-    return _tab(quantity, plots)
-
-
-def _tracking_tab(facts: LayoutFacts) -> rrb.Vertical:
-    """Tracking error (scaled on the mission segment), reference and thrust."""
-    error_axis = None
-    if facts.error_max_m is not None and np.isfinite(facts.error_max_m):
-        top = max(ERROR_HEADROOM * facts.error_max_m, 0.005)
-        error_axis = rrb.ScalarAxis(range=(-top, top), zoom_lock=False)
-    plots = [
-        _plot(
-            "tracking error, reference - estimate (m)",
-            "/series/error",
-            True,
-            error_axis,
-            "LeftBottom",
-        ),
-        _plot("reference position (m)", "/flight/reference/position", True),
-        _plot(
-            "thrust |u| and sigma (m/s^2)", "/series/thrust", True, None, "LeftBottom"
-        ),
-        _plot("thrust, MAVLink 0..1 (-)", "/series/thrust_normalized", False),
-    ]
-    return _tab("tracking", plots)
-
-
-def _attitude_tab() -> rrb.Vertical:
-    plots = [
-        _plot(f"{e} (deg, world FLU)", f"/series/attitude/{e}", legend=(i == 0))
-        for i, e in enumerate(EULER)
-    ]
-    return _tab("attitude", plots)
 
 
 def _metadata_tab() -> rrb.Tabs:
@@ -230,14 +243,7 @@ def flight_blueprint(facts: LayoutFacts | None = None) -> rrb.Blueprint:
         rrb.TextDocumentView(name="summary", origin=SUMMARY_PATH),
         row_shares=[3, 1],
     )
-    tabs = rrb.Tabs(
-        _axis_tab("position", "m"),
-        _axis_tab("velocity", "m/s"),
-        _tracking_tab(facts),
-        _attitude_tab(),
-        _axis_tab("u", "m/s^2"),
-        _metadata_tab(),
-    )
+    tabs = rrb.Tabs(*[_tab(tab, facts) for tab in PLOT_TABS], _metadata_tab())
     return rrb.Blueprint(
         rrb.Horizontal(left, tabs, column_shares=[3, 2]),
         time_panel(facts),

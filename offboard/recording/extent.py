@@ -1,9 +1,10 @@
 """What the writer learns of a flight for its layout: volume, segments, errors.
 
-`FlightExtent` collects, as the writer sends them, the planned path's and
-the flown positions' bounds (world frame, m), the mission segment's span
-(vehicle ns) and the runner's tracking error per tick (m), and turns them
-into the `offboard.recording.blueprint.LayoutFacts` of the default layout.
+`FlightExtent` collects, as the writer sends them, the planned path and
+the flown positions (world frame, m),
+the mission segment's span (vehicle ns) and the runner's tracking error
+per tick (m), and turns them into the
+`offboard.recording.blueprint.LayoutFacts` of the default layout.
 """
 
 from __future__ import annotations
@@ -14,26 +15,18 @@ from offboard.recording.blueprint import LayoutFacts
 from offboard.recording.paths import FloatArray
 
 
-def _bounds(
-    old: tuple[FloatArray, FloatArray] | None, points: FloatArray
-) -> tuple[FloatArray, FloatArray] | None:
-    """``old`` grown to hold the finite rows of ``points`` (n, 3)."""
+def _finite(points: FloatArray) -> FloatArray:
+    """The finite rows of ``points`` (n, 3)."""
     points = np.asarray(points, float).reshape(-1, 3)
-    points = points[np.all(np.isfinite(points), axis=1)]
-    if not len(points):
-        return old
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    if old is not None:
-        lo, hi = np.minimum(lo, old[0]), np.maximum(hi, old[1])
-    return lo, hi
+    return points[np.all(np.isfinite(points), axis=1)]
 
 
 class FlightExtent:
-    """Bounds, the mission segment and the errors of one recorded flight."""
+    """Paths, the mission segment and the errors of one recorded flight."""
 
     def __init__(self) -> None:
-        self.planned: tuple[FloatArray, FloatArray] | None = None
-        self.flown: tuple[FloatArray, FloatArray] | None = None
+        self.planned: list[FloatArray] = []
+        self.flown: list[FloatArray] = []
         self.mission_ns: tuple[int, int] | None = None
         self._error_ns: list[np.ndarray] = []
         self._error_m: list[np.ndarray] = []
@@ -41,13 +34,13 @@ class FlightExtent:
     def add_plan(self, strips: list[FloatArray], mission_ns: tuple[int, int] | None):
         """A plan's drawn strips (world m) and its mission segment (vehicle ns)."""
         for strip in strips:
-            self.planned = _bounds(self.planned, strip)
+            self.planned.append(_finite(strip))
         if mission_ns is not None and self.mission_ns is None:
             self.mission_ns = (int(mission_ns[0]), int(mission_ns[1]))
 
     def add_ticks(self, ns: np.ndarray, position: FloatArray, error_m: np.ndarray):
         """A batch of ticks: stamps (n,), estimates (n, 3) m, errors (n,) m."""
-        self.flown = _bounds(self.flown, position)
+        self.flown.append(_finite(position))
         self._error_ns.append(np.asarray(ns, np.int64))
         self._error_m.append(np.asarray(error_m, float))
 
@@ -60,12 +53,18 @@ class FlightExtent:
         err = err[inside & np.isfinite(err)]
         return float(err.max()) if len(err) else None
 
+    def framed(self) -> FloatArray | None:
+        """The points to frame (n, 3), world m: the flown path, else the plan."""
+        for parts in (self.flown, self.planned):
+            points = np.vstack(parts) if parts else np.zeros((0, 3))
+            if len(points):
+                return points
+        return None
+
     def facts(self, live: bool) -> LayoutFacts:
-        """The layout's facts: framed on the flown volume, else the planned one."""
-        box = self.flown if self.flown is not None else self.planned
+        """The layout's facts: framed on the flown path, else the planned one."""
         return LayoutFacts(
-            lower=None if box is None else box[0],
-            upper=None if box is None else box[1],
+            framed=self.framed(),
             mission_ns=self.mission_ns,
             error_max_m=self.mission_error_max(),
             live=live,

@@ -2,16 +2,20 @@
 
 `offboard.recording.writer.FlightRecorder` writes these entities and
 `offboard.recording.reader.read_recording` reads them back; every stamp is
-`time_ns` of a vehicle time and every JSON document is `to_json` of a value.
+`time_ns` of a vehicle time and every JSON document is `json_document` of a
+value (rounded to read, exact beside it).
 
 Frames and units: world frame (x East, y North, z up), SI units (m, m/s,
 m/s^2, s); attitudes are drawn and plotted in world/FLU (ZYX Euler angles in
 degrees, converted from MAVLink's NED/FRD with `protocol.frames`).
 
-Time: one timeline, ``time`` (a duration), in vehicle seconds, stamped in
+Time: the timeline ``time`` (a duration), in vehicle seconds, stamped in
 integer nanoseconds ``round(t * 1e9)`` (`time_ns`) on both the planned and
 the flown side, so a tick logged at exactly a node's time has the node's
 stamp. A planned node's time is ``(t0 + segment.start_t) + plan.t[k]``.
+Every temporal row written after the flight plan also has a second
+timeline, ``mission_time``: the same stamp minus the mission segment's
+start (the mission file's clock), for reading "a waypoint at 2 s".
 
 Entity paths (``{a}`` is one of x, y, z; ``{e}`` one of roll, pitch, yaw):
 
@@ -69,6 +73,7 @@ each later plan replace the earlier ones from its first sample on.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from dataclasses import is_dataclass
 from enum import Enum
@@ -77,7 +82,11 @@ import numpy as np
 import rerun as rr
 
 TIMELINE = "time"
-"""The recording's one timeline: vehicle time, a duration in ns."""
+"""The recording's timeline: vehicle time, a duration in ns."""
+MISSION_TIMELINE = "mission_time"
+"""The second timeline: time from the mission segment's start (the mission
+file's clock: a waypoint at ``time = 2.0`` is at 2 s on it), a duration in
+ns; negative before the mission. Stamped once the flight plan is known."""
 AXES = ("x", "y", "z")
 """The world axes of the per-axis series (``{a}``)."""
 EULER = ("roll", "pitch", "yaw")
@@ -116,16 +125,30 @@ def time_ns(t: float | np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 
 
-def time_column(ns: np.ndarray) -> rr.TimeColumn:
-    """A `TIMELINE` index column (a duration) for ``send_columns``.
+def time_column(ns: np.ndarray, timeline: str = TIMELINE) -> rr.TimeColumn:
+    """An index column (a duration) for ``send_columns``.
 
     Args:
-        ns: stamps (n,), integer vehicle ns (`time_ns`).
+        ns: stamps (n,), integer ns (`time_ns`) on ``timeline``.
+        timeline: `TIMELINE` (vehicle time) or `MISSION_TIMELINE`.
 
     Returns:
-        The ``time`` column, ``timedelta64[ns]``.
+        The column, ``timedelta64[ns]``.
     """
-    return rr.TimeColumn(TIMELINE, duration=np.asarray(ns).astype("timedelta64[ns]"))
+    return rr.TimeColumn(timeline, duration=np.asarray(ns).astype("timedelta64[ns]"))
+
+
+def time_columns(ns: np.ndarray, mission_start_ns: int | None) -> list[rr.TimeColumn]:
+    """The index columns of vehicle stamps ``ns`` (integer ns).
+
+    `TIMELINE`, and `MISSION_TIMELINE` (``ns - mission_start_ns``) once the
+    mission's start is known (``mission_start_ns`` not None).
+    """
+    columns = [time_column(ns)]
+    if mission_start_ns is not None:
+        mission = np.asarray(ns, np.int64) - np.int64(mission_start_ns)
+        columns.append(time_column(mission, MISSION_TIMELINE))
+    return columns
 
 
 def _suffix(index: int) -> str:
@@ -176,5 +199,47 @@ def _json_default(value: object) -> object:
 
 
 def to_json(value: Mapping[str, object]) -> str:
-    """``value`` as indented JSON (NaN allowed), as stored in the recording."""
+    """``value`` as indented JSON (NaN allowed), at full precision."""
     return json.dumps(value, default=_json_default, indent=2)
+
+
+EXACT_JSON = "exact_json"
+"""The component (beside ``TextDocument:text``) holding a JSON document at
+full precision; the text shown in the viewer is `rounded_json`."""
+
+
+def round_number(x: float) -> float:
+    """``x`` to 4 significant digits, but never coarser than 0.001 (mm, ms)."""
+    if not math.isfinite(x) or x == 0.0:
+        return x
+    return round(x, max(3, 3 - math.floor(math.log10(abs(x)))))
+
+
+def _rounded(value: object) -> object:
+    """Every float inside ``value`` (plain JSON data) `round_number`-ed."""
+    if isinstance(value, float):
+        return round_number(value)
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
+
+
+def rounded_json(value: Mapping[str, object]) -> str:
+    """`to_json` of ``value`` with its floats rounded (`round_number`), to read."""
+    return json.dumps(_rounded(json.loads(to_json(value))), indent=2)
+
+
+def json_document(value: Mapping[str, object]) -> list:
+    """A JSON document as logged: rounded to read, exact in `EXACT_JSON`.
+
+    Returns:
+        The archetypes to log on one entity (static): a ``TextDocument``
+        of `rounded_json` (what the viewer shows) and the `to_json` text
+        as `EXACT_JSON` (what `offboard.recording.reader` reads back).
+    """
+    return [
+        rr.TextDocument(rounded_json(value)),
+        rr.AnyValues(**{EXACT_JSON: to_json(value)}),
+    ]

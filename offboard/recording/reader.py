@@ -23,6 +23,7 @@ import rerun as rr
 from offboard.recording.paths import (
     AXES,
     EULER,
+    EXACT_JSON,
     TIMELINE,
     FloatArray,
     planned_path,
@@ -144,7 +145,7 @@ def _add_chunk(entity: _Entity, chunk: rr.chunk.Chunk) -> None:
     batch = chunk.to_record_batch()
     names = batch.schema.names
     if chunk.is_static:
-        for n in (n for n in names if ":" in n):
+        for n in (n for n in names if not n.startswith("rerun.")):
             entity.static[n] = batch.column(n).to_pylist()
         return
     if TIMELINE not in names:
@@ -220,6 +221,14 @@ def _text(entities: Mapping[str, _Entity], entity: str) -> str | None:
     return rows[-1][0] if rows and rows[-1] else None
 
 
+def _json(entities: Mapping[str, _Entity], entity: str) -> object | None:
+    """A JSON document at full precision (`EXACT_JSON`, else its text), or None."""
+    cols = entities.get(entity)
+    rows = None if cols is None else cols.static.get(EXACT_JSON)
+    text = rows[-1][0] if rows and rows[-1] else _text(entities, entity)
+    return None if text is None else json.loads(text)
+
+
 def _static(entities: Mapping[str, _Entity], entity: str, component: str) -> list:
     """The instances of a static component (empty if absent)."""
     cols = entities.get(entity)
@@ -260,8 +269,8 @@ def _segments(
     """The segment tables of all plans, later plans replacing earlier ones."""
     merged: list[RecordedSegment] = []
     for k in plans:
-        text = _text(entities, segments_document(k))
-        table = [] if text is None else json.loads(text)["segments"]
+        doc = _json(entities, segments_document(k))
+        table = [] if not isinstance(doc, dict) else doc["segments"]
         later = [RecordedSegment(s["name"], s["start_s"], s["end_s"]) for s in table]
         if later:
             cut = later[0].start_s
@@ -330,16 +339,16 @@ def _scene(entities: Mapping[str, _Entity]) -> dict[str, object]:
     strips = _static(entities, planned_path(0), "LineStrips3D:strips")
     room = _corners(entities, "/world/room")
     waypoints = _static(entities, "/world/waypoints", "Points3D:positions")
-    info = _text(entities, "/metadata/info")
-    outcome = _text(entities, "/metadata/outcome")
+    info = _json(entities, "/metadata/info")
+    outcome = _json(entities, "/metadata/outcome")
     return {
         "planned_path": tuple(np.array(s, float).reshape(-1, 3) for s in strips),
         "room": room[0] if len(room) else np.zeros((0, 3)),
         "corridors": _corners(entities, "/world/corridors"),
         "waypoints": np.array(waypoints, float).reshape(-1, 3),
         "mission_text": _text(entities, "/metadata/mission") or "",
-        "metadata": json.loads(info) if info else {},
-        "outcome": json.loads(outcome) if outcome else None,
+        "metadata": info if isinstance(info, dict) else {},
+        "outcome": outcome if isinstance(outcome, dict) else None,
     }
 
 

@@ -72,10 +72,13 @@ class ViewerSession:
     Attributes:
         client: the viewer's control API.
         log_path: the viewer's own log (stdout and stderr).
+        opened_at_s: where the time cursor stood once the file had loaded,
+            s on its timeline (None: no cursor reported).
     """
 
     client: ViewerClient
     log_path: Path
+    opened_at_s: float | None = None
 
 
 def _start_xvfb(home: Path) -> tuple[subprocess.Popen, str]:
@@ -167,8 +170,10 @@ def viewer_session(path: str | Path) -> Iterator[ViewerSession]:
     try:
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         client = _connect_loaded(url, viewer, time.monotonic() + START_TIMEOUT_S)
+        cursors = [r.current_time for r in client.get_state().recordings]
+        opened = next((c / 1e9 for c in cursors if c is not None), None)
         time.sleep(SETTLE_S)
-        yield ViewerSession(client, log_path)
+        yield ViewerSession(client, log_path, opened)
     finally:
         for proc in (viewer, xvfb):
             proc.terminate()

@@ -5,7 +5,8 @@ are replaced by the mission's extent plus 1 m, so that it can be drawn.
 The room is context (a dim wireframe, no label); corridors are translucent
 blue, obstacles translucent vermillion; only the waypoints are labelled,
 with their time on the vehicle clock once the flight plan is known (the
-time axis of every plot), else on the mission's clock.
+time axis of every plot) and on the ``mission_time`` timeline (the mission
+file's clock).
 """
 
 from __future__ import annotations
@@ -15,7 +16,15 @@ import rerun as rr
 
 from offboard.mission.model import Mission
 from offboard.mission.obstacles import Box, Cylinder
-from offboard.recording.paths import AXES, BLUE, GREY, VERMILLION, YELLOW, FloatArray
+from offboard.recording.paths import (
+    AXES,
+    BLUE,
+    GREY,
+    MISSION_TIMELINE,
+    VERMILLION,
+    YELLOW,
+    FloatArray,
+)
 
 WAYPOINT_RADIUS_UI = -6.0
 """Waypoint marker radius, ui points (negative: screen size, any framing)."""
@@ -69,8 +78,8 @@ def waypoint_points(
         mission: the mission (world frame, m).
         room: (lower, upper) corners of the drawn room (`scene_box`), m.
         mission_start_s: vehicle time of the mission segment's start, s;
-            the labels then give vehicle times (``t = 5.00 s``), else the
-            mission's own (``mission t + 2 s``).
+            the labels then give the vehicle time and the mission time
+            (``t = 9.31 s (mission_time 2 s)``), else only the latter.
 
     Returns:
         (w, 3) positions, world m (a free component at the room's centre),
@@ -83,11 +92,9 @@ def waypoint_points(
         positions.append(np.where(free, centre, w.position))
         name = w.name or f"waypoint {i}"
         free_axes = "".join(a for a, f in zip(AXES, free, strict=True) if f)
-        when = (
-            f"mission t + {w.time:g} s"
-            if mission_start_s is None
-            else f"t = {mission_start_s + w.time:.2f} s"
-        )
+        when = f"{MISSION_TIMELINE} {w.time:g} s"
+        if mission_start_s is not None:
+            when = f"t = {mission_start_s + w.time:.2f} s ({when})"
         labels.append(f"{name}, {when}" + (f" ({free_axes} free)" if free_axes else ""))
     return np.array(positions, dtype=float).reshape(-1, 3), labels
 

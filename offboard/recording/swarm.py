@@ -1,7 +1,8 @@
 """A swarm flight's recording: every vehicle under ``/vehicles/<name>``.
 
-World frame (x East, y North, z up), m; one ``time`` timeline in seconds
-from the swarm's mission start (the common clock), stamped with `time_ns`.
+World frame (x East, y North, z up), m; one timeline, ``mission_time``
+(as in each vehicle's flight file), in seconds from the swarm's mission
+start (the common clock), stamped with `time_ns`.
 Every vehicle has its own colour (`SWARM_COLORS`, colour-blind safe): its
 plan a wide translucent band, its flown path a thin line over it, its
 position a labelled dot. The closest pair of the mission window is drawn
@@ -21,21 +22,22 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from offboard.recording.blueprint import framing_eye
+from offboard.recording.blueprint import orbital_eye
+from offboard.recording.framing import box_corners, fit_camera
 from offboard.recording.paths import (
     BLUE,
     GREEN,
     GREY,
+    MISSION_TIMELINE,
     ORANGE,
     PURPLE,
     SKY_BLUE,
-    TIMELINE,
     VERMILLION,
     YELLOW,
     FloatArray,
+    json_document,
     time_column,
     time_ns,
-    to_json,
 )
 from offboard.recording.scene import boxes
 
@@ -62,9 +64,10 @@ def record_swarm(
 
     Entities: ``/world/room`` (Boxes3D); per vehicle
     ``/vehicles/<name>/plan`` and ``/vehicles/<name>/flown`` (LineStrips3D,
-    static) and ``/vehicles/<name>/position`` (Points3D on the ``time``
-    timeline); ``/series/separation/flown`` and ``/series/separation/required``
-    (Scalars, m); ``/metadata/outcome`` (TextDocument, the JSON summary).
+    static) and ``/vehicles/<name>/position`` (Points3D on the
+    ``mission_time`` timeline); ``/series/separation/flown`` and
+    ``/series/separation/required`` (Scalars, m); ``/metadata/outcome``
+    (TextDocument, the JSON summary).
     Time is seconds from the swarm's mission start (the common clock).
 
     Args:
@@ -108,7 +111,7 @@ def record_swarm(
         if len(t):
             rec.send_columns(
                 swarm_vehicle_path(name, "position"),
-                indexes=[time_column(time_ns(t))],
+                indexes=[time_column(time_ns(t), MISSION_TIMELINE)],
                 columns=rr.Points3D.columns(positions=flown),
             )
             rec.log(  # the dot's look, once: size, colour and name
@@ -121,19 +124,19 @@ def record_swarm(
     if len(t):
         rec.send_columns(
             "/series/separation/flown",
-            indexes=[time_column(time_ns(t))],
+            indexes=[time_column(time_ns(t), MISSION_TIMELINE)],
             columns=rr.Scalars.columns(scalars=dmin),
         )
         ends = time_ns(np.array([t[0], t[-1]]))
         rec.send_columns(
             "/series/separation/required",
-            indexes=[time_column(ends)],
+            indexes=[time_column(ends, MISSION_TIMELINE)],
             columns=rr.Scalars.columns(scalars=np.full(2, required_separation_m)),
         )
     closest = closest_pair(paths, summary)
     if closest is not None:
         _log_closest(rec, closest)
-    rec.log("/metadata/outcome", rr.TextDocument(to_json(summary)), static=True)
+    rec.log("/metadata/outcome", *json_document(summary), static=True)
     rec.log(
         SUMMARY_PATH,
         rr.TextDocument(swarm_markdown(summary, closest), media_type="text/markdown"),
@@ -208,7 +211,7 @@ def _log_closest(rec: rr.RecordingStream, closest: dict) -> None:
     )
     rec.send_columns(
         "/series/separation/closest",
-        indexes=[time_column(time_ns(np.array([closest["at_s"]])))],
+        indexes=[time_column(time_ns([closest["at_s"]]), MISSION_TIMELINE)],
         columns=rr.Scalars.columns(scalars=np.array([closest["min_m"]])),
     )
 
@@ -256,22 +259,12 @@ def swarm_blueprint(paths: Any, room: tuple) -> rrb.Blueprint:
             nothing was flown).
     """
     tracks = [p for _, p in paths.flown.values() if len(p)]
-    if tracks:
-        stacked = np.vstack(tracks)
-        lower, upper = stacked.min(axis=0), stacked.max(axis=0)
-    else:
-        lower, upper = (np.asarray(c, float) for c in room)
-    position, target = framing_eye(lower, upper)
+    framed = np.vstack(tracks) if tracks else box_corners(*room)
     scene = rrb.Spatial3DView(
         name="swarm (world ENU, m)",
         origin="/",
         contents=["/world/**", "/vehicles/**"],
-        eye_controls=rrb.EyeControls3D(
-            kind=rrb.Eye3DKind.Orbital,
-            position=position,
-            look_target=target,
-            eye_up=[0.0, 0.0, 1.0],
-        ),
+        eye_controls=orbital_eye(fit_camera(framed)),
     )
     left = rrb.Vertical(
         scene,
@@ -289,6 +282,8 @@ def swarm_blueprint(paths: Any, room: tuple) -> rrb.Blueprint:
     )
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[3, 2]),
-        rrb.TimePanel(timeline=TIMELINE, play_state="playing", state="collapsed"),
+        rrb.TimePanel(
+            timeline=MISSION_TIMELINE, play_state="playing", state="collapsed"
+        ),
         collapse_panels=True,
     )

@@ -24,10 +24,10 @@ same, and `close` waits about 5 s for the viewer before giving up.
 from __future__ import annotations
 
 import atexit
-import signal
 import threading
 import warnings
 from collections.abc import Mapping
+from dataclasses import replace
 from datetime import timedelta
 from pathlib import Path
 from typing import Any
@@ -39,27 +39,37 @@ from numpy.typing import ArrayLike
 from offboard.flight_plan import FlightPlan
 from offboard.mission.model import Mission
 from offboard.planning import Plan
-from offboard.recording.blueprint import SEGMENTS_PATH, SUMMARY_PATH, flight_blueprint
+from offboard.recording.blueprint import (
+    SEGMENTS_PATH,
+    SUMMARY_PATH,
+    LayoutFacts,
+    error_range,
+    flight_blueprint,
+    legend_tabs,
+    plot_origins,
+)
 from offboard.recording.compaction import Compaction, compact_or_keep
+from offboard.recording.exit_signal import map_sigterm, restore_sigterm
 from offboard.recording.extent import FlightExtent
 from offboard.recording.paths import (
     AXES,
     COMMANDED,
     EULER,
     FLOWN,
+    MISSION_TIMELINE,
     PLANNED_RGBA,
     REPLANS_PATH,
     SKY_BLUE,
     TIMELINE,
     FloatArray,
+    json_document,
     planned_path,
     planned_series,
     replan_series,
     segments_document,
     sigma_series,
-    time_column,
+    time_columns,
     time_ns,
-    to_json,
 )
 from offboard.recording.planned import (
     dense_path,
@@ -67,6 +77,7 @@ from offboard.recording.planned import (
     segment_samples,
     segment_table,
 )
+from offboard.recording.plot_marks import PlotSamples, log_segment_lines
 from offboard.recording.scene import log_scene, log_waypoints
 from offboard.recording.styles import log_airframe, log_flown_styles, log_plan_styles
 from offboard.recording.summary_panel import summary_markdown
@@ -131,10 +142,12 @@ class FlightRecorder:
         self._closed = False
         self._previous_sigterm: object = None
         self._extent = FlightExtent()
+        self._plots = PlotSamples(plot_origins())
         self._mission: Mission | None = None
         self._room: tuple | None = None
         self._planner: Mapping[str, object] | None = None
         self._segments: list[dict[str, object]] = []
+        self._mission_start_ns: int | None = None
         self.compaction: Compaction | None = None
         """Chunks and bytes before and after the compaction at close (or None)."""
         self._rec: rr.RecordingStream | None = None
@@ -148,7 +161,7 @@ class FlightRecorder:
         )
         self._thread.start()
         atexit.register(self.close)
-        self._map_sigterm()
+        self._previous_sigterm = map_sigterm()
 
     def _open(self, application_id: str, viewer_url: str | None) -> rr.RecordingStream:
         """A recording stream with its sinks and the default blueprint."""
@@ -192,7 +205,7 @@ class FlightRecorder:
         planner = metadata.get("planner")
         self._planner = planner if isinstance(planner, Mapping) else None
         rec.log("/metadata/mission", rr.TextDocument(mission_text), static=True)
-        rec.log("/metadata/info", rr.TextDocument(to_json(metadata)), static=True)
+        rec.log("/metadata/info", *json_document(metadata), static=True)
         self._flush()
 
     def log_flight_plan(self, flight: FlightPlan, t0: float) -> None:
@@ -214,9 +227,9 @@ class FlightRecorder:
         with self._send_lock:
             log_plan_styles(self._rec, index)
             strips = self._log_plan_path(flight, index)
-            self._log_segments(flight, t0)
             if index == 0:
                 self._first_plan_facts(flight, t0, strips)
+            self._log_segments(flight, t0)
             for i, a in enumerate(AXES):
                 self._scalars(planned_series("position", a, index), ns, state[:, i])
                 self._scalars(planned_series("velocity", a, index), ns, state[:, 3 + i])
@@ -225,7 +238,7 @@ class FlightRecorder:
             self._segments = segment_table(flight, t0)
             self._rec.log(
                 segments_document(index),
-                rr.TextDocument(to_json({"segments": self._segments})),
+                *json_document({"segments": self._segments}),
                 static=True,
             )
             self._flush()
@@ -250,7 +263,7 @@ class FlightRecorder:
         starts = [t0 + s.start_t for s in flight.segments] + [t0 + flight.duration]
         self._rec.send_columns(
             SEGMENTS_PATH,
-            indexes=[time_column(time_ns(starts))],
+            indexes=self._index(time_ns(starts)),
             columns=rr.StateChange.columns(state=names),
         )
 
@@ -263,6 +276,7 @@ class FlightRecorder:
                 int(time_ns(t0 + mission.start_t)),
                 int(time_ns(t0 + mission.end_t)),
             )
+            self._mission_start_ns = span[0]
             if self._mission is not None and self._room is not None:
                 log_waypoints(
                     self._rec, self._mission, self._room, t0 + mission.start_t
@@ -342,7 +356,11 @@ class FlightRecorder:
             self._replans.append((t, plan, start_t))
 
     def _send_replan(self, t: float, plan: Plan, start_t: float) -> None:
-        self._rec.set_time(TIMELINE, duration=np.timedelta64(int(time_ns(t)), "ns"))
+        ns = int(time_ns(t))
+        self._rec.set_time(TIMELINE, duration=np.timedelta64(ns, "ns"))
+        if self._mission_start_ns is not None:
+            mission_ns = np.timedelta64(ns - self._mission_start_ns, "ns")
+            self._rec.set_time(MISSION_TIMELINE, duration=mission_ns)
         self._rec.log(
             REPLANS_PATH,
             rr.LineStrips3D(
@@ -360,9 +378,7 @@ class FlightRecorder:
         if self._rec is None or self._closed:
             return
         self.drain()
-        self._rec.log(
-            "/metadata/outcome", rr.TextDocument(to_json(summary)), static=True
-        )
+        self._rec.log("/metadata/outcome", *json_document(summary), static=True)
         name = self._mission.name if self._mission is not None else "flight"
         text = summary_markdown(name, summary, self._planner, self._segments)
         self._rec.log(
@@ -394,13 +410,40 @@ class FlightRecorder:
             self._thread.join(timeout=5.0)
         try:
             self.drain()
+            self._log_segment_lines()
         finally:
             self._rec.disconnect()  # writes the footer
             atexit.unregister(self.close)
-            self._restore_sigterm()
+            restore_sigterm(self._previous_sigterm)
+            self._previous_sigterm = None
         if self.path is not None and self.compact:
-            final = flight_blueprint(self._extent.facts(live=False))
+            final = flight_blueprint(self._final_facts())
             self.compaction = compact_or_keep(self.path, final)
+
+    def _fixed_ranges(self) -> dict[str, tuple[float, float]]:
+        """Plots with a fixed value range: the error plot's, once known."""
+        span = error_range(self._extent.mission_error_max())
+        return {} if span is None else {"/series/error": span}
+
+    def _log_segment_lines(self) -> None:
+        """Each plot's dotted lines at the segments' starts and the landing."""
+        starts = [s["start_s"] for s in self._segments[1:]]
+        if self._segments:
+            starts.append(self._segments[-1]["end_s"])
+        with self._send_lock:
+            log_segment_lines(
+                self._rec,
+                self._plots,
+                [int(time_ns(t)) for t in starts],
+                self._fixed_ranges(),
+                self._index,
+            )
+            self._flush()
+
+    def _final_facts(self) -> LayoutFacts:
+        """The closed file's layout facts, legends placed off the data."""
+        legends = self._plots.legend_corners(legend_tabs(), self._fixed_ranges())
+        return replace(self._extent.facts(live=False), legends=legends)
 
     def __enter__(self) -> FlightRecorder:
         return self
@@ -431,11 +474,16 @@ class FlightRecorder:
             self._flush_failed = True
             warnings.warn(f"flight recorder: {exc}", RuntimeWarning, stacklevel=3)
 
+    def _index(self, ns: np.ndarray) -> list[rr.TimeColumn]:
+        """Index columns of vehicle stamps ``ns``: vehicle and mission time."""
+        return time_columns(ns, self._mission_start_ns)
+
     def _scalars(self, entity: str, ns: np.ndarray, values: np.ndarray) -> None:
         """One column of scalars (n,) or (n, k) at stamps ``ns``."""
+        self._plots.add(entity, ns, values)
         self._rec.send_columns(
             entity,
-            indexes=[time_column(ns)],
+            indexes=self._index(ns),
             columns=rr.Scalars.columns(scalars=values),
         )
 
@@ -503,7 +551,7 @@ class FlightRecorder:
         )
         self._rec.send_columns(
             "/world/vehicle",
-            indexes=[time_column(ns)],
+            indexes=self._index(ns),
             columns=rr.Transform3D.columns(translation=where, quaternion=xyzw_world(q)),
         )
 
@@ -512,7 +560,7 @@ class FlightRecorder:
     ) -> None:
         """Thrust arrow, reference point and the flown path's new strip."""
         n = len(ns)
-        index = [time_column(ns)]
+        index = self._index(ns)
         self._rec.send_columns(
             "/world/thrust",
             indexes=index,
@@ -539,7 +587,7 @@ class FlightRecorder:
         self._last_path_point = est_p[-1]
         self._rec.send_columns(
             "/world/flown/path",
-            indexes=[time_column(ns[-1:])],
+            indexes=self._index(ns[-1:]),
             columns=rr.LineStrips3D.columns(
                 strips=[strip], colors=[FLOWN], radii=[FLOWN_RADIUS_UI]
             ),
@@ -549,27 +597,3 @@ class FlightRecorder:
         """Names, colours and widths of the flown series, and the airframe (static)."""
         log_flown_styles(self._rec)
         log_airframe(self._rec)
-
-    def _map_sigterm(self) -> None:
-        """SIGTERM -> SystemExit(143) while open, if its disposition is default."""
-        if threading.current_thread() is not threading.main_thread():
-            return
-        if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
-            return
-        signal.signal(signal.SIGTERM, _exit_on_sigterm)
-        self._previous_sigterm = signal.SIG_DFL
-
-    def _restore_sigterm(self) -> None:
-        """Undo `_map_sigterm` unless someone installed another handler since."""
-        if self._previous_sigterm is None:
-            return
-        if threading.current_thread() is not threading.main_thread():
-            return
-        if signal.getsignal(signal.SIGTERM) is _exit_on_sigterm:
-            signal.signal(signal.SIGTERM, self._previous_sigterm)
-        self._previous_sigterm = None
-
-
-def _exit_on_sigterm(signum: int, _frame: object) -> None:
-    """Unwind like Ctrl-C would, so that the recording gets its footer."""
-    raise SystemExit(128 + signum)

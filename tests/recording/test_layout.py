@@ -15,14 +15,19 @@ from offboard.flight_plan import build_flight
 from offboard.mission.file import resolve_mission
 from offboard.recording import FlightRecorder, read_recording, time_ns
 from offboard.recording.blueprint import (
-    FIELD_OF_VIEW_RAD,
     SEGMENTS_PATH,
     SUMMARY_PATH,
     LayoutFacts,
     flight_blueprint,
-    framing_eye,
 )
 from offboard.recording.compaction import compact_recording, temporary_path
+from offboard.recording.framing import (
+    ASPECT,
+    ELEVATION_RAD,
+    FIELD_OF_VIEW_RAD,
+    FILL,
+    fit_camera,
+)
 from offboard.recording.summary_panel import summary_markdown
 from offboard.recording.swarm import closest_pair, swarm_blueprint
 from offboard.swarm.separation import SwarmPaths
@@ -68,18 +73,60 @@ def _first(batch) -> list:
     return batch.as_arrow_array().to_pylist()[0]
 
 
-def test_framing_fits_the_box_in_the_field_of_view():
-    lower, upper = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 2.0])
-    eye, target = framing_eye(lower, upper)
-    np.testing.assert_allclose(target, [0.0, 0.0, 1.0])
-    radius = np.linalg.norm(upper - lower) / 2
-    # the bounding sphere's angular radius is within half the field of view
-    assert radius / np.linalg.norm(eye - target) <= math.sin(FIELD_OF_VIEW_RAD / 2)
-    assert eye[2] > upper[2] and eye[1] < lower[1]  # above, from the south
+def _projected(points, position, target):
+    """Points seen from an eye at ``position`` looking at ``target`` (z up).
+
+    Tangents (x right, y up) of the angle off the line of sight, through a
+    look-at matrix built here, independently of `fit_camera`.
+    """
+    forward = (target - position) / np.linalg.norm(target - position)
+    side = np.cross(forward, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    look = np.stack([side, np.cross(side, forward), forward])
+    cam = (points - position) @ look.T
+    assert np.all(cam[:, 2] > 0)  # everything in front of the eye
+    return cam[:, 0] / cam[:, 2], cam[:, 1] / cam[:, 2]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_camera_fits_the_points_in_the_view_and_fills_it(seed):
+    rng = np.random.default_rng(seed)
+    scale = rng.uniform(0.3, 6.0, 3)
+    points = rng.normal(size=(300, 3)) * scale + rng.uniform(-5, 5, 3)
+    camera = fit_camera(points)
+    x, y = _projected(points, camera.position, camera.target)
+    half_y = math.tan(FIELD_OF_VIEW_RAD / 2)
+    half_x = ASPECT * half_y
+    assert np.all(np.abs(x) <= FILL * half_x + 1e-9)
+    assert np.all(np.abs(y) <= FILL * half_y + 1e-9)
+    # centred (within 2 % of the view), the tighter direction filled to FILL
+    assert abs(x.max() + x.min()) / 2 < 0.02 * half_x
+    assert abs(y.max() + y.min()) / 2 < 0.02 * half_y
+    fill = max(np.ptp(x) / (2 * half_x), np.ptp(y) / (2 * half_y))
+    assert fill == pytest.approx(FILL, abs=0.02)
+    assert camera.position[2] > camera.target[2]  # from above
+    assert camera.position[1] < camera.target[1]  # from the south: x to the right
+
+
+def test_camera_looks_across_a_diagonal_path_not_along_it():
+    """Seen from the south-west (along its line) the path is a short stroke."""
+    s = np.linspace(0.0, 1.0, 50)[:, None]
+    path = np.array([-1.0, -1.0, 1.0]) + s * np.array([2.0, 2.0, 1.0])
+    camera = fit_camera(path)
+    half_y = math.tan(FIELD_OF_VIEW_RAD / 2)
+    x, y = _projected(path, camera.position, camera.target)
+    chosen = np.ptp(x) / (2 * ASPECT * half_y) * np.ptp(y) / (2 * half_y)
+    along_line = np.array([-1.0, -1.0, 2 * math.tan(ELEVATION_RAD) * math.sqrt(0.5)])
+    eye = camera.target + np.linalg.norm(camera.position - camera.target) * along_line
+    x, y = _projected(path, eye, camera.target)
+    edge_on = np.ptp(x) / (2 * ASPECT * half_y) * np.ptp(y) / (2 * half_y)
+    assert chosen > 3 * edge_on
+    assert chosen == pytest.approx(np.prod(camera.fill), rel=1e-6)
 
 
 def test_blueprint_views_cover_every_recorded_group():
-    facts = LayoutFacts(np.zeros(3), np.ones(3), (int(5e9), int(9e9)), 0.02, False)
+    box = np.array([[0.0, 0, 0], [1, 1, 1]])
+    facts = LayoutFacts(box, (int(5e9), int(9e9)), 0.02, live=False)
     views = _views(flight_blueprint(facts).root_container)
     origins = {str(v.origin) for v in views}
     for origin in (
@@ -104,15 +151,15 @@ def test_blueprint_views_cover_every_recorded_group():
 
 
 def test_blueprint_frames_scales_and_opens_on_the_mission():
-    lower, upper = np.array([-1.0, -1.2, 0.0]), np.array([1.0, 1.0, 2.1])
-    facts = LayoutFacts(lower, upper, (int(7e9), int(11e9)), 0.0227, live=False)
+    framed = np.array([[-1.0, -1.2, 0.0], [0.3, 0.0, 1.5], [1.0, 1.0, 2.1]])
+    facts = LayoutFacts(framed, (int(7e9), int(11e9)), 0.0227, live=False)
     bp = flight_blueprint(facts)
     views = _views(bp.root_container)
     scene = next(v for v in views if v.class_identifier == "3D")
     eye = scene.properties["EyeControls3D"]
-    expected_eye, expected_target = framing_eye(lower, upper)
-    np.testing.assert_allclose(_first(eye.position), expected_eye, rtol=1e-6)
-    np.testing.assert_allclose(_first(eye.look_target), expected_target, rtol=1e-6)
+    camera = fit_camera(framed)
+    np.testing.assert_allclose(_first(eye.position), camera.position, rtol=1e-6)
+    np.testing.assert_allclose(_first(eye.look_target), camera.target, rtol=1e-6)
     error = next(v for v in views if str(v.origin) == "/series/error")
     lo, hi = _first(error.properties["ScalarAxis"].range)
     assert hi == pytest.approx(1.25 * 0.0227) and lo == -hi
@@ -174,7 +221,8 @@ def test_closest_pair_is_where_the_summary_says():
 
 def _record(path, flight, compact: bool) -> FlightRecorder:
     mission = load_mission("table_4_2")
-    rec = FlightRecorder(path, compact=compact)
+    # batches only where the loop drains (not on the flush thread's wall clock)
+    rec = FlightRecorder(path, compact=compact, flush_interval_s=3600.0)
     rec.log_mission(
         mission, resolve_mission("table_4_2").read_text(), {"planner": PLANNER}
     )
@@ -266,7 +314,8 @@ def test_closed_file_has_the_flown_layout_and_vehicle_clock_labels(flights):
         if chunk.entity_path == "/world/waypoints" and chunk.is_static:
             labels = chunk.to_record_batch().column("Points3D:labels").to_pylist()[0]
     wp = load_mission("table_4_2").waypoints[0]
-    assert labels == [f"{wp.name}, t = {T0 + mission.start_t + wp.time:.2f} s"]
+    vehicle = T0 + mission.start_t + wp.time
+    assert labels == [f"{wp.name}, t = {vehicle:.2f} s (mission_time {wp.time:g} s)"]
 
 
 def test_segments_lane_and_summary_are_recorded(flights):
