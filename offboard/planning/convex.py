@@ -73,7 +73,11 @@ def _solve(
         build_s = time.perf_counter() - t0
 
         def solve(p: ConeProgram, reuse: bool) -> ConeSolution:
-            return backend.solve(p, s, warm_start, ws.solvers if reuse else None)
+            if not reuse or not s.screen:
+                return backend.solve(p, s, warm_start, ws.solvers if reuse else None)
+            return ws.screen.solve(
+                p, ws.solvers, lambda q, slots: backend.solve(q, s, warm_start, slots)
+            )
 
         solution = solve_or_rescale(m, program, solve, backend.name)
     return _Solved(m, solution, build_s) if solution.status.feasible else None

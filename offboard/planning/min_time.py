@@ -6,7 +6,8 @@ Minimum time: the bracket starts at a physical lower bound, the fastest
 rest-free bang-bang motion of each axis on its own with the acceleration
 bounds the thrust cone allows (`tf_lower_bound`). Any ZOH plan is also a
 continuous plan with the same bounds, so no tf below it is feasible. The
-upper end doubles until feasible, then bisection stops when
+first probe is at `FIRST_BRACKET` times the bound, the upper end then
+doubles until feasible, and bisection stops when
 ``hi - lo <= tol * lo``: ``hi`` is feasible and ``hi <= (1 + tol) tf_min``.
 
 Minimum fuel: fuel(tf) rises towards tf_min (saturated thrust) and towards
@@ -28,6 +29,15 @@ import numpy as np
 from offboard.mission.model import Mission
 
 _GOLDEN = (math.sqrt(5) - 1) / 2
+FIRST_BRACKET = 1.3
+"""The minimum-time search's first probe, times `tf_lower_bound`.
+
+The bound is usually close: tf_min / bound is 1.04 .. 1.5 on most shipped
+and seeded generated missions (median about 1.2; 2.9 on table_4_1, whose
+corridors the bound ignores). A first probe at 1.3 x the bound leaves a
+bisection of [bound, 1.3 bound] when it is feasible (6 solves to 1 %
+instead of 8 from [bound, 2 bound]); when it is not, the upper end doubles
+from there as before (one solve more than starting at 2 x)."""
 
 
 def axis_bounds(m: Mission) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +147,7 @@ def min_time(m: Mission, probe: Probe, tol: float = 0.01) -> SearchResult | None
     The returned result is the probe at the returned (feasible) tf.
     """
     lo = max(tf_lower_bound(m), 1e-3 * m.tf)
-    hi, solves = 2 * lo, 1
+    hi, solves = FIRST_BRACKET * lo, 1
     best = probe(m.with_tf(hi))
     while best is None:
         lo, hi, solves = hi, 2 * hi, solves + 1

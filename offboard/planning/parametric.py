@@ -15,7 +15,9 @@ sort) and a slot for each backend's solver objects (Clarabel's
 ``DefaultSolver`` takes ``update(q, b, A)``; QOCO ``update_vector_data`` /
 ``update_matrix_data``), which then skip their allocation and symbolic
 factorisation. Interior-point solvers take no warm start: the iterations
-stay the same, only the per-solve setup goes.
+stay the same, only the per-solve setup goes. Its `screening.Screen`
+leaves out the room and corridor rows that were far from active in the
+shape's earlier solves, and checks them on the answer.
 
 A workspace is checked out for one solve and returned after it, so two
 threads never share one; a second thread with the same shape just builds
@@ -35,6 +37,7 @@ import numpy as np
 
 from offboard.mission.model import Mission
 from offboard.planning.formulation import (
+    Layout,
     block_rhs,
     coefficients,
     socp_blocks,
@@ -47,6 +50,7 @@ from offboard.planning.program import (
     assemble_with_pattern,
     with_data,
 )
+from offboard.planning.screening import Screen
 
 
 @dataclass
@@ -59,12 +63,15 @@ class Workspace:
         pattern: how ``A.data`` follows from the data coefficients.
         solvers: backend name (and settings) -> that backend's solver state;
             owned by the backends (`offboard.planning.backends`).
+        screen: which position-bound rows its solves leave out and check
+            (`screening.Screen`).
         uses: solves served, the first (the build) included.
     """
 
     shape: tuple
     program: ConeProgram
     pattern: Pattern
+    screen: Screen
     solvers: dict[object, object] = field(default_factory=dict)
     uses: int = 0
 
@@ -77,7 +84,8 @@ class Workspace:
 def new_workspace(m: Mission, exclude: Iterable[str] = ()) -> Workspace:
     """Build ``m``'s program from its blocks and keep its structure."""
     program, pattern = assemble_with_pattern(socp_blocks(m, exclude), socp_cost(m))
-    return Workspace(socp_shape(m, exclude), program, pattern)
+    screen = Screen.of(program, Layout(m.steps).u0)
+    return Workspace(socp_shape(m, exclude), program, pattern, screen)
 
 
 class ProgramCache:

@@ -22,6 +22,10 @@ class PlannerSettings:
         qp_options: extra keyword settings for the QP solver, as (name,
             value) pairs (e.g. OSQP's ``eps_abs``, ``polish``, ``time_limit``).
         qoco: QOCO settings for the SOCP (backend "qoco").
+        screen: leave out the room and corridor rows that were far from
+            active in earlier solves of the mission's shape, and check them
+            on the answer (`planning.screening`: the same optimum, fewer
+            rows); False solves every row every time.
     """
 
     backend: str = "clarabel"
@@ -32,6 +36,7 @@ class PlannerSettings:
     tf_tolerance: float = 0.01
     qp_options: tuple[tuple[str, float | bool], ...] = ()
     qoco: QocoSettings = field(default_factory=QocoSettings)
+    screen: bool = True
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:

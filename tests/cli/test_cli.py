@@ -306,8 +306,10 @@ def test_the_plan_command_prints_the_in_process_plan(socp_json):
     assert proc.returncode == 0, proc.stderr
     obj = _one_json(proc.stdout)
     assert obj["status"] == "optimal" and PLAN_KEYS <= obj.keys()
-    assert obj["fuel"] == pytest.approx(socp_json["fuel"], rel=1e-9)
-    np.testing.assert_allclose(obj["position"], socp_json["position"], atol=1e-9)
+    # the same optimum to the solver's tolerance: an in-process plan may come
+    # from a kept, screened structure (planning.screening), the process's is cold
+    assert obj["fuel"] == pytest.approx(socp_json["fuel"], rel=1e-7)
+    np.testing.assert_allclose(obj["position"], socp_json["position"], atol=1e-6)
 
 
 @pytest.mark.flight

@@ -28,7 +28,10 @@ def test_too_short_tf_names_the_thrust_limits_and_the_minimum_tf():
     assert "waypoint[0]" in d.blocks
     minimum = offboard.plan(dataclasses.replace(BASE, time_mode=TimeMode.MIN_TIME))
     assert d.tf_min == pytest.approx(minimum.tf, rel=1e-9)
-    assert "minimum feasible tf" in d.message and "1.542" in d.message
+    # within the search's 1 % above the true minimum, 1.5409 s at N = 50
+    # (shared/notes/solvers.md, a bisection to 0.01 %)
+    assert 1.5405 <= d.tf_min <= 1.01 * 1.5409
+    assert "minimum feasible tf" in d.message and f"{d.tf_min:.3f} s" in d.message
 
 
 def test_waypoint_outside_a_corridor_is_caught_without_a_solver():

@@ -1,9 +1,16 @@
-"""Cached structures, every SOCP backend against CVXPY, and solver trouble.
+"""Cached structures, every SOCP backend against CVXPY, screening, solver trouble.
 
 Missions are generated from seeds (numpy ``default_rng``) on both shipped
 vehicle profiles, not only the shipped missions: random start and final
 states, waypoints with free components, corridors with open sides, tilt
 limits, grids and final times, some with a thrust-rate limit.
+
+Screened solves (the default) leave room and corridor rows out and check
+them on the answer: they must give the optimum of the full program, the
+same fuel as solving every row (``screen=False``), every row of the full
+program satisfied, also when a row left out turns out to be needed (a
+miss: the full program is solved) and when the mission is infeasible (a
+certificate of the full program).
 """
 
 import dataclasses
@@ -19,7 +26,9 @@ from offboard.planning.backends import BACKENDS, ClarabelSettings
 from offboard.planning.backends.clarabel_ import solve_clarabel
 from offboard.planning.backends.qoco_ import solve_qoco
 from offboard.planning.formulation import Layout, build_program, socp_shape
-from offboard.planning.parametric import PROGRAMS, ProgramCache
+from offboard.planning.parametric import PROGRAMS, ProgramCache, new_workspace
+from offboard.planning.screening import Screen
+from offboard.planning.solution import SolveStatus
 from offboard.planning.trouble import NumericalTrouble, column_scales, rescaled
 from offboard.vehicle.file import load_vehicle
 
@@ -265,3 +274,155 @@ def test_solver_trouble_is_retried_then_named():
     assert "numerical trouble" in text and m.name in text and "rescaled" in text
     assert "coefficients span" in text and "dt = " in text and "lengths up to" in text
     assert e.conditioning.length_m == pytest.approx(60.0)  # the room: x <= 60 m
+
+
+# Screened solves (`offboard.planning.screening`)
+
+FULL = offboard.PlannerSettings(screen=False)
+
+
+def plan_z(p: offboard.Plan) -> np.ndarray:
+    """The plan as the SOCP's decision vector [r, u, sigma]."""
+    return np.concatenate([p.position.ravel(), p.accel.ravel(), p.sigma])
+
+
+def assert_optimum_of_full_program(m, screened, full) -> None:
+    """Same fuel as every row solved, every row of ``m``'s program held."""
+    assert screened.fuel == pytest.approx(full.fuel, rel=TOL)
+    worst = build_program(m).residuals(plan_z(screened))
+    assert max(worst.values()) <= TOL, worst
+    assert screened.lossless_gap <= TOL
+
+
+def workspace_of(m):
+    """The cached workspace of ``m``'s shape (it is back in the cache)."""
+    return PROGRAMS._free[socp_shape(m)][-1]
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("jerk", [False, True])
+def test_screened_plans_are_the_full_programs_optimum(profile, seed, jerk):
+    """Seeded missions and their same-shape variants, screened and not."""
+    PROGRAMS.clear()
+    m = generated(seed, profile, jerk)
+    for mm in [m, m] + variants(m):  # the second and later solves are screened
+        try:
+            full = offboard.plan(mm, FULL, diagnose=False)
+        except offboard.InfeasibleMission:
+            with pytest.raises(offboard.InfeasibleMission):
+                offboard.plan(mm, diagnose=False)
+            continue
+        assert_optimum_of_full_program(mm, offboard.plan(mm, diagnose=False), full)
+
+
+@pytest.mark.parametrize("name", ["table_4_1", "table_4_2", "table_4_3"])
+def test_shipped_missions_leave_rows_out_and_match(name):
+    """A repeated plan leaves most box rows out and still finds the optimum."""
+    PROGRAMS.clear()
+    m = offboard.load_mission(name).with_steps(50)
+    full = offboard.plan(m, FULL)
+    offboard.plan(m)
+    screened = offboard.plan(m)
+    screen = workspace_of(m).screen
+    assert screen.keep is not None and screen.keep.sum() < 0.5 * screen.rows.size
+    assert screen.misses == 0
+    assert_optimum_of_full_program(m, screened, full)
+
+
+def test_a_needed_row_left_out_is_caught_and_the_full_program_solved():
+    """A wall moved in after plans far from it: a miss, then the optimum."""
+    PROGRAMS.clear()
+    m = offboard.load_mission("table_4_2").with_steps(40)
+    first = offboard.plan(m)
+    offboard.plan(m)
+    fixed = np.array([m.start_position, m.final_position, m.waypoints[0].position])
+    # the side of the room the plan overshoots the ends and waypoint most by
+    over = np.concatenate([first.position.max(axis=0) - fixed.max(axis=0),
+                           fixed.min(axis=0) - first.position.min(axis=0)])  # fmt: skip
+    side = int(np.argmax(over))  # 0..2: an upper bound, 3..5: a lower one
+    assert over[side] > 0.05
+    axis, upper = side % 3, side < 3
+    bounds = [m.room_lower.copy(), m.room_upper.copy()]
+    r = first.position[:, axis]
+    # halfway between the plan's extreme and the fixed points': cuts it off
+    if upper:
+        bounds[1][axis] = r.max() - 0.5 * over[side]
+    else:
+        bounds[0][axis] = r.min() + 0.5 * over[side]
+    moved = dataclasses.replace(m, room_lower=bounds[0], room_upper=bounds[1])
+    assert socp_shape(moved) == socp_shape(m)
+    screened = offboard.plan(moved)
+    assert workspace_of(moved).screen.misses == 1
+    assert np.all(screened.position <= bounds[1] + TOL)
+    assert np.all(screened.position >= bounds[0] - TOL)
+    assert_optimum_of_full_program(moved, screened, offboard.plan(moved, FULL))
+
+
+def test_infeasible_rows_left_out_still_prove_infeasibility():
+    """Contradictory bounds on rows left out: the screen finds them infeasible."""
+    m = offboard.load_mission("table_4_2").with_steps(30)
+    ws = new_workspace(m)
+    p = ws.program
+    screen = Screen.of(p, Layout(m.steps).u0)
+
+    def solve(q, slots):
+        return solve_clarabel(q, slots=slots)
+
+    assert screen.solve(p, {}, solve).status.feasible  # learns the rows to keep
+    left = ~screen.keep
+    upper = {
+        c: r
+        for c, r, s in zip(
+            screen.col[left], screen.rows[left], screen.sign[left], strict=True
+        )
+        if s > 0
+    }
+    lower = {
+        c: r
+        for c, r, s in zip(
+            screen.col[left], screen.rows[left], screen.sign[left], strict=True
+        )
+        if s < 0
+    }
+    col = sorted(set(upper) & set(lower))[0]  # both bounds of one r left out
+    b = p.b.copy()
+    b[upper[col]], b[lower[col]] = 0.5, -0.7  # r <= 0.5 and r >= 0.7
+    bad = dataclasses.replace(p, b=b)
+    sol = screen.solve(bad, {}, solve)
+    assert sol.status is SolveStatus.INFEASIBLE
+
+
+def test_an_infeasible_screened_program_certifies_the_full_one():
+    """Too short a tf after a feasible plan: the padded dual is a certificate."""
+    PROGRAMS.clear()
+    m = offboard.load_mission("table_4_2").with_steps(30)
+    offboard.plan(m)
+    short = m.with_tf(1.0)
+    with PROGRAMS.checkout(short) as (ws, p):
+        assert ws.screen.reduced is not None and not ws.screen.reduced.keep_row.all()
+        sol = ws.screen.solve(p, ws.solvers, lambda q, s: solve_clarabel(q, slots=s))
+    assert sol.status is SolveStatus.INFEASIBLE
+    y = sol.dual
+    assert y.shape == (p.shape[0],)
+    assert float(p.b @ y) < 0
+    scale = float(np.abs(y).max())
+    assert np.abs(p.A.T @ y).max() <= 1e-6 * scale
+    nonneg = slice(p.n_zero, p.n_zero + p.n_nonneg)
+    assert y[nonneg].min() >= -1e-9 * scale
+
+
+def test_with_tf_keeps_a_valid_mission_valid():
+    """The fast `Mission.with_tf` gives what full validation accepts."""
+    from offboard.mission.model import validate
+
+    for seed in range(6):
+        m = generated(seed, "cf21")
+        for tf in (0.3 * m.tf, 1.7 * m.tf, 50.0):
+            mm = m.with_tf(tf)
+            validate(mm)
+            full = dataclasses.replace(mm)  # through __post_init__
+            assert [w.time for w in full.waypoints] == [w.time for w in mm.waypoints]
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(offboard.MissionError, match=r"\[time\]\.tf"):
+            m.with_tf(bad)
