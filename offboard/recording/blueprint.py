@@ -94,6 +94,9 @@ def _lane() -> rrb.StateTimelineView:
     return rrb.StateTimelineView(name="segments", origin=SEGMENTS_PATH)
 
 
+XYZ_KEY = "x red, y green, z blue"
+"""The colour key of the error and reference plots (`AXIS_COLORS`)."""
+
 PlotTab = tuple[str, tuple[tuple[str, str], ...], bool]
 """A tab of plots: its name, its (origin, title) plots, whether they share
 one legend (the same series on each)."""
@@ -109,8 +112,11 @@ PLOT_TABS: tuple[PlotTab, ...] = (
     (
         "tracking",
         (
-            ("/series/error", "tracking error, reference - estimate (m)"),
-            ("/flight/reference/position", "reference position (m)"),
+            (
+                "/series/error",
+                f"tracking error, reference - estimate (m): {XYZ_KEY}, |e| grey",
+            ),
+            ("/flight/reference/position", f"reference position (m): {XYZ_KEY}"),
             ("/series/thrust", "thrust |u| and sigma (m/s^2)"),
         ),
         False,
@@ -141,10 +147,15 @@ def legend_tabs() -> list[tuple[list[str], bool]]:
     """Per tab: the origins of the plots that may show a legend, shared or not.
 
     The u tab shares one legend among u x, y, z; its thrust plot (one
-    series, named in its title) shows none, nor does the reference plot
-    (its x, y, z colours are the error plot's, just above it).
+    series, named in its title) shows none, nor do the error and reference
+    plots (their colour key, `XYZ_KEY`, is in their titles: a legend of
+    five lines covers their data wherever it goes).
     """
-    silent = ("/series/thrust_normalized", "/flight/reference/position")
+    silent = (
+        "/series/thrust_normalized",
+        "/flight/reference/position",
+        "/series/error",
+    )
     tabs = []
     for name, plots, shared in PLOT_TABS:
         origins = [o for o, _ in plots if o not in silent]
@@ -158,14 +169,20 @@ def default_legends() -> dict[str, str]:
 
 
 def error_range(error_max_m: float | None) -> tuple[float, float] | None:
-    """The error plot's fixed range (lo, hi), m, or None (it scales itself).
+    """The error plot's fixed range (-top, top), m, or None (it scales itself).
 
-    The mission segment's largest error with `ERROR_HEADROOM`.
+    ``top`` is the smallest of 1, 2 or 4 times a power of ten at or above
+    the mission segment's largest error with `ERROR_HEADROOM` (at least
+    1 mm): the viewer labels its axis at powers of ten only, so that a
+    plot a few hundred pixels high gets labelled ticks (0.047 m gives
+    0.1 m; 0.03 m: 0.04 m, labelled every 0.01 m).
     """
     if error_max_m is None or not np.isfinite(error_max_m):
         return None
-    top = max(ERROR_HEADROOM * error_max_m, 0.005)
-    return (-top, top)
+    need = max(ERROR_HEADROOM * error_max_m, 0.001)
+    decade = 10.0 ** np.floor(np.log10(need))
+    top = next(k * decade for k in (1, 2, 4, 10) if k * decade >= need * (1 - 1e-12))
+    return (-float(top), float(top))
 
 
 def _plot(origin: str, title: str, facts: LayoutFacts) -> rrb.TimeSeriesView:

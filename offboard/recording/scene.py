@@ -19,10 +19,10 @@ from offboard.mission.obstacles import Box, Cylinder
 from offboard.recording.paths import (
     AXES,
     BLUE,
+    GREEN,
     GREY,
     MISSION_TIMELINE,
     VERMILLION,
-    YELLOW,
     FloatArray,
 )
 
@@ -193,7 +193,7 @@ def log_waypoints(
         rec.log(
             "/world/waypoints",
             rr.Points3D(
-                points, radii=WAYPOINT_RADIUS_UI, colors=[YELLOW], labels=labels
+                points, radii=WAYPOINT_RADIUS_UI, colors=[GREEN], labels=labels
             ),
             static=True,
         )

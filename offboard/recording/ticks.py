@@ -127,7 +127,7 @@ def flown_styles() -> list[tuple[str, str, tuple[int, int, int], float]]:
             (f"/series/attitude/{e}/commanded", "commanded", COMMANDED, FLOWN_WIDTH)
         )
         styles.append(
-            (f"/series/attitude/{e}/measured", "measured", FLOWN, VEHICLE_WIDTH)
+            (f"/series/attitude/{e}/measured", "measured", VEHICLE, VEHICLE_WIDTH)
         )
     styles.append(("/series/error/norm", "|e| (runner)", GREY, FLOWN_WIDTH))
     styles.append(("/series/thrust/commanded", "|u| commanded", COMMANDED, FLOWN_WIDTH))

@@ -162,7 +162,9 @@ def test_blueprint_frames_scales_and_opens_on_the_mission():
     np.testing.assert_allclose(_first(eye.look_target), camera.target, rtol=1e-6)
     error = next(v for v in views if str(v.origin) == "/series/error")
     lo, hi = _first(error.properties["ScalarAxis"].range)
-    assert hi == pytest.approx(1.25 * 0.0227) and lo == -hi
+    assert lo == -hi and 1.25 * 0.0227 <= hi < 4 * 1.25 * 0.0227
+    mantissa = hi / 10 ** math.floor(math.log10(hi))
+    assert min(abs(mantissa - k) for k in (1, 2, 4)) < 1e-9  # labelled decades
     panel = bp.time_panel
     assert (panel.timeline, panel.play_state, panel.loop_mode) == (
         "time",
