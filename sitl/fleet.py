@@ -29,7 +29,9 @@ Realism (`sitl.physics.realism`): every vehicle has the effects of
 noise (vehicle k's generator is seeded ``seed + k``, so its IMU noise and
 bias, mocap and estimate noise are its own), its own cell (``battery_soc``
 at boot) and, with ``latency``, its profile's lab latencies on its mocap and
-on its link (one link: the first vehicle's).
+on its link (one link: the first vehicle's). Wind and gusts
+(`sitl.physics.wind`) blow on every vehicle alike, each through its own
+velocity.
 
 Contact: when two vehicles' centres come closer than ``contact_radius_m``
 both crash: the state machine is disarmed by force and the vehicle latches
@@ -62,6 +64,7 @@ from sitl.physics.contact import DEFAULT_RADIUS_M, Contact, ContactMonitor
 from sitl.physics.estimate import EstimateConfig, StateEstimate
 from sitl.physics.mocap import Mocap, MocapConfig
 from sitl.physics.realism import Realism
+from sitl.physics.wind import WindModel
 from sitl.profile import load_profile
 from sitl.px4.server import Outgoing, ServerConfig, VehicleServer
 from sitl.runner import MAX_TICKS_PER_PASS, lab_latencies
@@ -99,6 +102,8 @@ class FleetConfig:
     """Every vehicle's realism effects (`sitl.physics.realism`); none: ideal."""
     battery_soc: float | None = None
     """Every cell's charge at boot, 0 ... 1 (None: the profiles'; ``battery``)."""
+    wind: WindModel = field(default_factory=WindModel)
+    """The room's wind and gusts, the same for every vehicle (`sitl.physics.wind`)."""
 
     def __post_init__(self) -> None:
         ids = [v.system_id for v in self.vehicles]
@@ -246,8 +251,10 @@ class Fleet:
                 if m.crtp is not None:
                     stop = min(stop, m.crtp.next_event())
             ticks = max(1, min(MAX_TICKS_PER_PASS, round((stop - self.t) / dt)))
+            wind, now = self.config.wind, self.t
             for m in members:
-                m.vehicle.step(ticks)
+                v = m.vehicle
+                v.step(ticks, wind.force_world(now, v.velocity_world))
             now = self.t
             for m in members:
                 self._events(m, now)

@@ -10,7 +10,7 @@ multi-vehicle convention). ``--one-link`` puts every vehicle on ``--link``
 (with ``--crtp``): every vehicle speaks CRTP only, vehicle k on the CRTP
 port + k - 1. The realism flags (``--ideal``, ``--realistic``, ``--realism``,
 ``--battery-soc``, default ``$SITL_REALISM``) apply to every vehicle, as to
-one (`sitl.fleet`).
+one (`sitl.fleet`), and so do ``--wind``, ``--wind-drag`` and ``--gust``.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from sitl.fleet import FleetConfig, FleetVehicle
 from sitl.physics.contact import DEFAULT_RADIUS_M
 from sitl.physics.mocap import MocapConfig
 from sitl.physics.realism import realism_from_args
+from sitl.physics.wind import wind_from_args
 
 
 def add_fleet_arguments(p: argparse.ArgumentParser) -> None:
@@ -117,4 +118,5 @@ def fleet_config_from_args(a: argparse.Namespace) -> FleetConfig:
         seed=a.seed,
         realism=realism_from_args(a),
         battery_soc=a.battery_soc,
+        wind=wind_from_args(a),
     )

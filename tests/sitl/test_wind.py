@@ -8,6 +8,8 @@ from ports import free_udp_port
 
 from protocol.frames import GRAVITY_M_S2
 from sitl.cli import build_parser, config_from_args
+from sitl.fleet import Fleet
+from sitl.fleet_cli import fleet_config_from_args
 from sitl.physics.wind import DEFAULT_WIND_DRAG, Gust, WindModel
 from sitl.runner import Sitl, SitlConfig
 
@@ -92,3 +94,29 @@ def test_a_steady_wind_drags_the_body_towards_the_wind_speed():
         sitl.close()
     expected = w * (1.0 - np.exp(-c * t / m))
     assert vx == pytest.approx(expected, rel=0.02)  # force held over 20 ms passes
+
+
+def test_a_fleet_flies_in_the_same_wind():
+    """``sitl --vehicles 2 --gust ...``: each body pushed by F / its own mass.
+
+    A cf1-2014 (19 g) and a cf21 (29 g) falling from 20 m with 0.019 N east:
+    x = F t^2 / (2 m) for each (a fleet once ignored the wind flags).
+    """
+    ports = [free_udp_port(), free_udp_port()]
+    args = build_parser().parse_args(
+        ["--vehicles", "2", "--start", *"0 0 20 1 0 20".split(),
+         "--links", *[f"udpout:127.0.0.1:{p}" for p in ports],
+         "--profiles", "cf1-2014", "cf21", "--gust", "0", "10", "0.019", "0", "0"]
+    )  # fmt: skip
+    config = fleet_config_from_args(args)
+    assert config.wind == WindModel(gusts=(Gust(0.0, 10.0, (0.019, 0.0, 0.0)),))
+    fleet = Fleet(config)
+    try:
+        fleet.advance(0.5)
+        t = fleet.t
+        for m, x0 in zip(fleet.members, (0.0, 1.0), strict=True):
+            mass = m.vehicle.profile.airframe.mass_kg
+            x = m.vehicle.position_world[0] - x0
+            assert x == pytest.approx(0.019 * t * t / (2.0 * mass), rel=1e-6)
+    finally:
+        fleet.close()
