@@ -38,7 +38,7 @@ class CompensatedThrust:
     """
 
     __slots__ = ("c", "f_per_count", "f_min", "gain", "v_filtered", "_v_table",
-                 "_table_scale")  # fmt: skip
+                 "_table_scale", "_v_of_command")  # fmt: skip
 
     def __init__(self, params: ThrustCompensation, main_hz: int):
         """Set up at boot (the low-pass at ``filter_start_v``).
@@ -56,6 +56,7 @@ class CompensatedThrust:
         self._table_scale = (_TABLE_POINTS - 1) / fmax
         self._v_table = [self._invert(fmax * k / (_TABLE_POINTS - 1), 2.0)
                          for k in range(_TABLE_POINTS)]  # fmt: skip
+        self._v_of_command: dict[int, float] = {}  # at most 65536 entries
 
     def thrust_of_voltage(self, v: float) -> float:
         """One motor's thrust at motor voltage ``v`` (V), N (0 below the root)."""
@@ -101,25 +102,20 @@ class CompensatedThrust:
     def thrust_n(self, command: int, v_bat: float) -> float:
         """Steady-state thrust of one motor for ``command`` at supply ``v_bat``, N.
 
-        `pwm` and `thrust_of_voltage` in one (the hot path, inlined).
+        `pwm` and `thrust_of_voltage` in one (the hot path): the motor voltage
+        of a command depends on nothing else, so it is computed once per
+        command (`motor_voltage_for`, the same arithmetic) and kept.
         """
-        f = command * self.f_per_count
-        if f < self.f_min:
+        v = self._v_of_command.get(command)
+        if v is None:
+            f = command * self.f_per_count
+            v = self.motor_voltage_for(f) if f >= self.f_min else 0.0
+            self._v_of_command[command] = v
+        if v == 0.0:
             return 0.0
-        x = f * self._table_scale
-        i = int(x)
-        tab = self._v_table
-        v = (
-            tab[-1]
-            if i >= _TABLE_POINTS - 1
-            else tab[i] + (tab[i + 1] - tab[i]) * (x - i)
-        )
-        c0, c1, c2, c3 = self.c
-        v -= (c0 + v * (c1 + v * (c2 + v * c3)) - f) / (
-            c1 + v * (2.0 * c2 + 3.0 * v * c3)
-        )
         p = int(PWM_MAX * v / self.v_filtered)
         v = (p if p < PWM_MAX else PWM_MAX) * v_bat / PWM_MAX
+        c0, c1, c2, c3 = self.c
         f = c0 + v * (c1 + v * (c2 + v * c3))
         return f if f > 0.0 else 0.0
 

@@ -22,6 +22,7 @@ Commands are counts (0 ... 65535), thrusts N, torques N m.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Callable
 
@@ -31,6 +32,7 @@ ThrustFunction = Callable[[float], float]
 """Per-motor command (counts) -> thrust (N)."""
 
 
+@functools.lru_cache(maxsize=32)
 def thrust_function(thrust_map: ThrustMap) -> ThrustFunction:
     """The per-motor command -> thrust function of ``thrust_map``.
 
@@ -60,19 +62,29 @@ def _quadratic(thrust_map: ThrustMap) -> ThrustFunction:
     return thrust_n
 
 
-def _table(thrust_map: ThrustMap) -> ThrustFunction:
+@functools.lru_cache(maxsize=32)
+def _table_segments(
+    thrust_map: ThrustMap,
+) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """The table map's knots (counts), values (N) and slopes (N per count)."""
     u_max = float(thrust_map.command_max)
     points = list(zip(thrust_map.table_command, thrust_map.table_thrust_n, strict=True))
     (u_n1, f_n1), (u_n, f_n) = points[-2], points[-1]
     if u_max > u_n:  # extend the last segment to command_max
         points.append((u_max, f_n + (f_n - f_n1) / (u_n - u_n1) * (u_max - u_n)))
     points.insert(0, (0.0, 0.0))
-    knots = [u for u, _ in points]
-    values = [f for _, f in points]
-    slopes = [
+    knots = tuple(u for u, _ in points)
+    values = tuple(f for _, f in points)
+    slopes = tuple(
         (f1 - f0) / (u1 - u0)
         for (u0, f0), (u1, f1) in zip(points, points[1:], strict=False)
-    ]
+    )
+    return knots, values, slopes
+
+
+def _table(thrust_map: ThrustMap) -> ThrustFunction:
+    u_max = float(thrust_map.command_max)
+    knots, values, slopes = _table_segments(thrust_map)
     last = len(slopes) - 1
 
     def thrust_n(u: float) -> float:
@@ -96,7 +108,8 @@ def command_for_thrust(thrust_map: ThrustMap, thrust_n: float) -> float:
         thrust_n: thrust of one motor, N, within the map's range.
 
     Returns:
-        The command u, counts (a float: the exact inverse, not rounded).
+        The command u, counts (a float: the exact inverse, not rounded; on
+        the table map, the segment's line solved).
 
     Raises:
         ValueError: ``thrust_n`` is outside [0, thrust at command_max].
@@ -110,11 +123,9 @@ def command_for_thrust(thrust_map: ThrustMap, thrust_n: float) -> float:
         if thrust_n <= c:
             return 0.0
         return (-b + math.sqrt(b * b - 4.0 * a * (c - thrust_n))) / (2.0 * a)
-    low, high = 0.0, u_max  # the table map is increasing: bisect
-    for _ in range(100):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if f(mid) < thrust_n else (low, mid)
-    return 0.5 * (low + high)
+    knots, values, slopes = _table_segments(thrust_map)  # increasing: invert
+    i = min(bisect.bisect_right(values, thrust_n) - 1, len(slopes) - 1)
+    return min(knots[i] + (thrust_n - values[i]) / slopes[i], u_max)
 
 
 def hover_command(profile: Profile) -> float:
