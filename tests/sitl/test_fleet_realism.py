@@ -30,7 +30,7 @@ from protocol.messages import (
     SetAttitudeTarget,
 )
 from protocol.modes import BaseMode, Px4MainMode
-from sitl.cli import build_parser, config_from_args
+from sitl.cli import build_parser, config_from_args, main
 from sitl.fleet import Fleet, FleetConfig, FleetVehicle
 from sitl.fleet_cli import fleet_config_from_args
 from sitl.link.impaired_link import ImpairedLink
@@ -57,6 +57,11 @@ def test_a_fleet_takes_the_realism_of_one_vehicle(flags, env, monkeypatch):
     fleet = fleet_config_from_args(build_parser().parse_args(FLEET + flags))
     assert fleet.realism == one.realism
     assert fleet.battery_soc == one.battery_soc
+
+
+def test_a_fleet_refuses_a_bad_charge(capsys):
+    assert main([*FLEET, "--realism", "battery", "--battery-soc", "1.5"]) == 2
+    assert "battery state of charge = 1.5: expected 0 ... 1" in capsys.readouterr().err
 
 
 def specs(clients: list[UdpLink], starts) -> tuple[FleetVehicle, ...]:
