@@ -9,8 +9,11 @@ Modules:
   suffixes of a plan logged again, colours, `to_json`;
 - `blueprint`: the default viewer layout, `flight_blueprint` and its
   `LayoutFacts`; `extent`: the facts the writer collects for it;
-- `scene`, `planned`, `ticks`, `styles`: what the writer draws of the
-  mission, the flight plan and each flown tick, and how;
+- `scene`, `planned`, `ticks`, `scene_ticks`, `styles`: what the writer
+  draws of the mission, the flight plan and each flown tick, and how;
+  `framing`: where the 3D view's camera sits; `plot_marks`: the plots'
+  segment lines and legend corners, decided at close;
+  `exit_signal`: SIGTERM unwinding while a recorder is open;
 - `summary_panel`: the summary panel's Markdown (rounded numbers);
 - `writer`: `FlightRecorder`, its tick buffer, flush thread and SIGTERM
   handling; `compaction`: the rewrite with merged chunks at close;
@@ -45,6 +48,7 @@ from offboard.recording.reader import (
     read_recording,
     recording_entity_paths,
 )
+from offboard.recording.scene_ticks import THRUST_ARROW_M
 from offboard.recording.styles import VEHICLE_HALF_SIZE
 from offboard.recording.swarm import SWARM_COLORS, record_swarm, swarm_vehicle_path
 from offboard.recording.ticks import euler_world_deg
@@ -53,11 +57,7 @@ from offboard.recording.viewer import (
     verify_recording,
     viewer_command,
 )
-from offboard.recording.writer import (
-    FLUSH_TIMEOUT_S,
-    THRUST_ARROW_M,
-    FlightRecorder,
-)
+from offboard.recording.writer import FLUSH_TIMEOUT_S, FlightRecorder
 
 __all__ = [
     "AXES",

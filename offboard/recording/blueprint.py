@@ -138,6 +138,21 @@ PLOT_TABS: tuple[PlotTab, ...] = (
 """The tabs of time-series views, on vehicle time, each under the lane."""
 
 
+TALL_PLOTS = {"/series/error": 2.0}
+"""Plots with a larger share of their tab's height than the others' 1 (the
+error plot: taller, so that its fixed range gets labelled ticks)."""
+
+
+def height_shares() -> dict[str, float]:
+    """Each plot's share of its tab's plot height (0..1)."""
+    shares = {}
+    for _, plots, _ in PLOT_TABS:
+        weights = [TALL_PLOTS.get(o, 1.0) for o, _ in plots]
+        for (origin, _), w in zip(plots, weights, strict=True):
+            shares[origin] = w / sum(weights)
+    return shares
+
+
 def plot_origins() -> list[str]:
     """Every time-series view's origin, in tab order."""
     return [origin for _, plots, _ in PLOT_TABS for origin, _ in plots]
@@ -171,17 +186,18 @@ def default_legends() -> dict[str, str]:
 def error_range(error_max_m: float | None) -> tuple[float, float] | None:
     """The error plot's fixed range (-top, top), m, or None (it scales itself).
 
-    ``top`` is the smallest of 1, 2 or 4 times a power of ten at or above
-    the mission segment's largest error with `ERROR_HEADROOM` (at least
-    1 mm): the viewer labels its axis at powers of ten only, so that a
-    plot a few hundred pixels high gets labelled ticks (0.047 m gives
-    0.1 m; 0.03 m: 0.04 m, labelled every 0.01 m).
+    ``top`` is the smallest of 1 to 6 or 10 times a power of ten at or above the
+    mission segment's largest error with `ERROR_HEADROOM` (at least 1 mm):
+    the viewer labels its axis at powers of ten only, 20 points apart at
+    the least, so that the (tall) error plot gets labelled ticks (0.047 m
+    gives 0.06 m, labelled every 0.01 m).
     """
     if error_max_m is None or not np.isfinite(error_max_m):
         return None
     need = max(ERROR_HEADROOM * error_max_m, 0.001)
     decade = 10.0 ** np.floor(np.log10(need))
-    top = next(k * decade for k in (1, 2, 4, 10) if k * decade >= need * (1 - 1e-12))
+    steps = (1, 2, 3, 4, 5, 6, 10)
+    top = next(k * decade for k in steps if k * decade >= need * (1 - 1e-12))
     return (-float(top), float(top))
 
 
@@ -205,11 +221,12 @@ def _plot(origin: str, title: str, facts: LayoutFacts) -> rrb.TimeSeriesView:
 def _tab(tab: PlotTab, facts: LayoutFacts) -> rrb.Vertical:
     """A tab: the segments lane over its plots."""
     name, plots, _ = tab
-    lane = LANE_SHARE / (1 - LANE_SHARE) * len(plots)
+    weights = [TALL_PLOTS.get(origin, 1.0) for origin, _ in plots]
+    lane = LANE_SHARE / (1 - LANE_SHARE) * sum(weights)
     return rrb.Vertical(
         _lane(),
         *[_plot(origin, title, facts) for origin, title in plots],
-        row_shares=[lane] + [1] * len(plots),
+        row_shares=[lane, *weights],
         name=name,
     )
 

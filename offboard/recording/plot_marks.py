@@ -107,6 +107,7 @@ class PlotSamples:
         self,
         tabs: Sequence[tuple[Sequence[str], bool]],
         fixed: Mapping[str, tuple[float, float]],
+        heights: Mapping[str, float],
     ) -> dict[str, str]:
         """Where each legend goes: plot origin -> corner.
 
@@ -114,6 +115,7 @@ class PlotSamples:
             tabs: per tab, its plots' origins and whether they share one
                 legend (the same series on each: shown on one plot only).
             fixed: plots with a fixed value range (origin -> (lo, hi)).
+            heights: each plot's share of its tab's plot height (0..1).
 
         Returns:
             For a shared tab, its one plot and corner covering the fewest
@@ -122,7 +124,7 @@ class PlotSamples:
         chosen: dict[str, str] = {}
         for origins, shared in tabs:
             options = [
-                (self._covered(o, c, len(origins), fixed.get(o)), i, j, o, c)
+                (self._covered(o, c, heights.get(o, 0.33), fixed.get(o)), i, j, o, c)
                 for i, o in enumerate(origins)
                 for j, c in enumerate(CORNERS)
             ]
@@ -139,7 +141,7 @@ class PlotSamples:
         self,
         origin: str,
         corner: str,
-        plots_in_tab: int,
+        height_share: float,
         fixed: tuple[float, float] | None,
     ) -> int:
         """Samples of a plot under its legend in ``corner``."""
@@ -153,7 +155,7 @@ class PlotSamples:
             hi = lo + 1.0
         x = (ns - t0) / (t1 - t0)
         y = (v - lo) / (hi - lo)
-        plot_px = PLOTS_PX / plots_in_tab - PLOT_CHROME_PX
+        plot_px = max(PLOTS_PX * height_share - PLOT_CHROME_PX, 1.0)
         entries = len(self._series[origin]) + 1  # and the segment lines
         height = min(1.0, (entries * ENTRY_PX + LEGEND_PAD_PX) / plot_px)
         in_x = x <= LEGEND_WIDTH if corner.startswith("Left") else x >= 1 - LEGEND_WIDTH

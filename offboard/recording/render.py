@@ -268,8 +268,9 @@ def render_tabs(
     Args:
         session: a running `viewer_session`.
         out_dir: folder for ``tab-<name>.png`` and ``view-3d.png``.
-        at_s: vehicle time to pause the time cursor at, s; None leaves the
-            cursor where the blueprint opens it.
+        at_s: time to pause the time cursor at, s, on the timeline the
+            viewer shows (a flight's vehicle time, a swarm's mission time);
+            None leaves the cursor where the blueprint opens it.
 
     Returns:
         The files written and what was found (`Rendered`).
@@ -277,7 +278,9 @@ def render_tabs(
     client = session.client
     out_dir.mkdir(parents=True, exist_ok=True)
     if at_s is not None:
-        client.set_time(TIMELINE, duration=float(at_s), play_state="paused")
+        timelines = [r.current_timeline for r in client.get_state().recordings]
+        timeline = next((t for t in timelines if t), TIMELINE)
+        client.set_time(timeline, duration=float(at_s), play_state="paused")
     result = Rendered()
     blueprint = client.get_blueprint()
     for view in client.get_state().views:

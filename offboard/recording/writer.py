@@ -45,6 +45,7 @@ from offboard.recording.blueprint import (
     LayoutFacts,
     error_range,
     flight_blueprint,
+    height_shares,
     legend_tabs,
     plot_origins,
 )
@@ -53,9 +54,7 @@ from offboard.recording.exit_signal import map_sigterm, restore_sigterm
 from offboard.recording.extent import FlightExtent
 from offboard.recording.paths import (
     AXES,
-    COMMANDED,
     EULER,
-    FLOWN,
     MISSION_TIMELINE,
     PLANNED_RGBA,
     REPLANS_PATH,
@@ -79,6 +78,7 @@ from offboard.recording.planned import (
 )
 from offboard.recording.plot_marks import PlotSamples, log_segment_lines
 from offboard.recording.scene import log_scene, log_waypoints
+from offboard.recording.scene_ticks import send_scene
 from offboard.recording.styles import log_airframe, log_flown_styles, log_plan_styles
 from offboard.recording.summary_panel import summary_markdown
 from offboard.recording.ticks import (
@@ -89,14 +89,11 @@ from offboard.recording.ticks import (
     xyzw_world,
 )
 
-THRUST_ARROW_M = 0.05
-"""Length of the drawn thrust arrow per m/s^2 of u, m (hover: 0.49 m)."""
 FLUSH_TIMEOUT_S = 0.1
 """Longest wait of one flush, s (a viewer that is not running times out)."""
-PLANNED_RADIUS_UI, FLOWN_RADIUS_UI = -3.0, -1.25
-"""Line radii of the planned and flown 3D paths, ui points (negative: the
-same on screen at any framing): the plan a wide translucent band, the
-flown path a thin line over it."""
+PLANNED_RADIUS_UI = -3.0
+"""Line radius of the planned 3D path, ui points (negative: the same on
+screen at any framing): a wide translucent band under the flown line."""
 
 
 class FlightRecorder:
@@ -442,7 +439,9 @@ class FlightRecorder:
 
     def _final_facts(self) -> LayoutFacts:
         """The closed file's layout facts, legends placed off the data."""
-        legends = self._plots.legend_corners(legend_tabs(), self._fixed_ranges())
+        legends = self._plots.legend_corners(
+            legend_tabs(), self._fixed_ranges(), height_shares()
+        )
         return replace(self._extent.facts(live=False), legends=legends)
 
     def __enter__(self) -> FlightRecorder:
@@ -515,7 +514,9 @@ class FlightRecorder:
         q_cmd = np.array([k.q_cmd for k in ticks])
         self._send_attitude("commanded", ns, q_cmd)
         self._send_vehicle(ticks, ns, est_p, q_cmd)
-        self._send_scene(ns, est_p, ref_p, u)
+        self._last_path_point = send_scene(
+            self._rec, self._index, ns, est_p, ref_p, u, self._last_path_point
+        )
 
     def _send_attitude(self, kind: str, ns: np.ndarray, q: np.ndarray) -> None:
         """Roll, pitch and yaw series (deg) of attitudes ``q`` (n, 4) NED/FRD."""
@@ -553,44 +554,6 @@ class FlightRecorder:
             "/world/vehicle",
             indexes=self._index(ns),
             columns=rr.Transform3D.columns(translation=where, quaternion=xyzw_world(q)),
-        )
-
-    def _send_scene(
-        self, ns: np.ndarray, est_p: np.ndarray, ref_p: np.ndarray, u: np.ndarray
-    ) -> None:
-        """Thrust arrow, reference point and the flown path's new strip."""
-        n = len(ns)
-        index = self._index(ns)
-        self._rec.send_columns(
-            "/world/thrust",
-            indexes=index,
-            columns=rr.Arrows3D.columns(
-                origins=est_p,
-                vectors=THRUST_ARROW_M * u,
-                colors=np.tile(COMMANDED, (n, 1)),
-            ),
-        )
-        self._rec.send_columns(
-            "/world/reference",
-            indexes=index,
-            columns=rr.Points3D.columns(
-                positions=ref_p,
-                radii=np.full(n, -4.0),
-                colors=np.tile(SKY_BLUE, (n, 1)),
-            ),
-        )
-        strip = (
-            est_p
-            if self._last_path_point is None
-            else np.vstack([self._last_path_point, est_p])
-        )
-        self._last_path_point = est_p[-1]
-        self._rec.send_columns(
-            "/world/flown/path",
-            indexes=self._index(ns[-1:]),
-            columns=rr.LineStrips3D.columns(
-                strips=[strip], colors=[FLOWN], radii=[FLOWN_RADIUS_UI]
-            ),
         )
 
     def _log_styles(self) -> None:

@@ -164,7 +164,7 @@ def test_blueprint_frames_scales_and_opens_on_the_mission():
     lo, hi = _first(error.properties["ScalarAxis"].range)
     assert lo == -hi and 1.25 * 0.0227 <= hi < 4 * 1.25 * 0.0227
     mantissa = hi / 10 ** math.floor(math.log10(hi))
-    assert min(abs(mantissa - k) for k in (1, 2, 4)) < 1e-9  # labelled decades
+    assert min(abs(mantissa - k) for k in (1, 2, 3, 4, 5, 6)) < 1e-9
     panel = bp.time_panel
     assert (panel.timeline, panel.play_state, panel.loop_mode) == (
         "time",

@@ -136,7 +136,8 @@ def test_legend_goes_to_the_corner_the_data_leaves_empty():
     rising = np.linspace(0.0, 1.0, len(ns))  # empty top left and bottom right
     plots.add("/a/s", ns, rising)
     plots.add("/b/s", ns, 1.0 - rising)  # empty bottom left and top right
-    assert plots.legend_corners([(["/a"], False), (["/b"], False)], {}) == {
+    heights = {"/a": 1 / 3, "/b": 1 / 3, "/c": 1 / 3, "/d": 1 / 3}
+    assert plots.legend_corners([(["/a"], False), (["/b"], False)], {}, heights) == {
         "/a": "LeftTop",
         "/b": "RightTop",
     }
@@ -146,7 +147,9 @@ def test_legend_goes_to_the_corner_the_data_leaves_empty():
     plots = PlotSamples(["/c", "/d"])
     plots.add("/c/s", ns, high_first)
     plots.add("/d/s", ns, np.full(len(ns), 0.5) + 0.5 * np.sin(ns / 1e8))
-    assert plots.legend_corners([(["/c", "/d"], True)], {}) == {"/c": "LeftBottom"}
+    assert plots.legend_corners([(["/c", "/d"], True)], {}, heights) == {
+        "/c": "LeftBottom"
+    }
 
 
 def _text(path, entity: str) -> str:
