@@ -10,7 +10,9 @@ What is measured, on the shipped mission ``table_4_2``:
      mission's structure and Clarabel solver are cached
      (`offboard.planning.parametric`): each call is a data update;
    - ``cold``: the same call with the cache emptied first (a first plan of
-     a new mission shape: build, assemble, Clarabel setup);
+     a new mission shape: build, assemble, Clarabel setup, every row);
+   - ``rows``: the kept structure without screening
+     (``PlannerSettings(screen=False)``: every room and corridor row solved);
    - ``qoco``: ``offboard.plan`` with the "qoco" backend (kept QOCO solver);
    - ``cvxpy-loop``: ``cvxpy_oracle.solve_loop`` (one constraint per time
      step), the wall time of the whole call (Problem build + CVXPY
@@ -23,7 +25,9 @@ What is measured, on the shipped mission ``table_4_2``:
 
 2. The final-time searches (``TimeMode.MIN_TIME`` and ``TimeMode.MIN_FUEL``)
    through ``offboard.plan`` at ``--search-steps``: wall time, number of
-   solves and the tf found.
+   solves and the tf found; ``min_time cold`` is the minimum-time search
+   with the cache emptied first (its first probes build and solve every
+   row).
 
 3. The ``qpsolvers`` backend (minimum-energy QP, polyhedral thrust set) at
    ``--qp-steps``, timed against the SOCP planner, with its fuel relative
@@ -168,6 +172,7 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
     """Planner vs CVXPY loop vs CVXPY vectorised at fixed tf on N = ``n``."""
     mn = m.with_steps(n)
     qoco = PlannerSettings(backend="qoco")
+    rows = PlannerSettings(screen=False)
 
     def cold() -> offboard.Plan:
         PROGRAMS.clear()
@@ -177,11 +182,12 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
         {
             "planner": lambda: offboard.plan(mn),
             "cold": cold,
+            "rows": lambda: offboard.plan(mn, rows),
             "qoco": lambda: offboard.plan(mn, qoco),
             "cvxpy-loop": lambda: cvxpy_oracle.solve_loop(mn),
             "cvxpy-vec": lambda: cvxpy_oracle.solve_vectorised(mn),
         },
-        {"planner": repeats, "cold": repeats, "qoco": repeats,
+        {"planner": repeats, "cold": repeats, "rows": repeats, "qoco": repeats,
          "cvxpy-loop": loop_repeats, "cvxpy-vec": repeats},
     )  # fmt: skip
     planner, loop, vec = runs["planner"], runs["cvxpy-loop"], runs["cvxpy-vec"]
@@ -196,6 +202,7 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
         "steps": n,
         "planner_ms": pl_ms,
         "cold_ms": cold_ms,
+        "rows_ms": median_ms(walls(runs["rows"])),
         "qoco_ms": qoco_ms,
         "vec_over_cold": vec_ms / cold_ms,
         "vec_over_qoco": vec_ms / qoco_ms,
@@ -235,10 +242,14 @@ def bench_search(m: Mission, n: int, repeats: int) -> dict[str, Any]:
         "min_time": dataclasses.replace(m.with_steps(n), time_mode=TimeMode.MIN_TIME),
         "min_fuel": dataclasses.replace(m.with_steps(n), time_mode=TimeMode.MIN_FUEL),
     }
-    runs = round_robin(
-        {name: (lambda mm=mm: offboard.plan(mm)) for name, mm in modes.items()},
-        dict.fromkeys(modes, repeats),
-    )
+
+    def cold() -> offboard.Plan:
+        PROGRAMS.clear()
+        return offboard.plan(modes["min_time"])
+
+    calls = {name: (lambda mm=mm: offboard.plan(mm)) for name, mm in modes.items()}
+    calls["min_time cold"] = cold
+    runs = round_robin(calls, dict.fromkeys(calls, repeats))
     out: dict[str, Any] = {"steps": n}
     for name, rs in runs.items():
         first = rs[0].result
@@ -385,9 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\nFixed tf: end-to-end wall time per call, ms (median)")
     header = (
         f"{'N':>5} | {'planner':>8} {'(build / solve)':>17} | {'cold':>6} "
-        f"{'qoco':>6} | {'cvxpy-loop':>10} {'loop/pl':>8} | {'cvxpy-vec':>9} "
-        f"{'vec/pl':>7} {'vec/cold':>8} {'vec/qoco':>8} | {'rel obj diff':>12} "
-        f"{'(qoco)':>8}"
+        f"{'rows':>6} {'qoco':>6} | {'cvxpy-loop':>10} {'loop/pl':>8} | "
+        f"{'cvxpy-vec':>9} {'vec/pl':>7} {'vec/cold':>8} {'vec/qoco':>8} | "
+        f"{'rel obj diff':>12} {'(qoco)':>8}"
     )
     print(header)
     print("-" * len(header))
@@ -398,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
         split = f"({r['planner_build_ms']:.2f} / {r['planner_solve_ms']:.2f})"
         print(
             f"{n:>5} | {r['planner_ms']:>8.2f} {split:>17} | {r['cold_ms']:>6.2f} "
-            f"{r['qoco_ms']:>6.2f} | {r['loop_ms']:>10.1f} "
+            f"{r['rows_ms']:>6.2f} {r['qoco_ms']:>6.2f} | {r['loop_ms']:>10.1f} "
             f"{r['loop_over_planner']:>7.1f}x | {r['vec_ms']:>9.1f} "
             f"{r['vec_over_planner']:>6.1f}x {r['vec_over_cold']:>7.1f}x "
             f"{r['vec_over_qoco']:>7.1f}x | {r['rel_obj_diff_vec']:>12.1e} "
@@ -408,7 +419,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "  planner build/solve: formulation (a cached structure's data update) "
         "and Clarabel (update + solve) parts from plan.stats; cold: cache "
-        "emptied before each call; qoco: the qoco backend; rel obj diff = max "
+        "emptied before each call; rows: no screening (every room and corridor "
+        "row solved); qoco: the qoco backend; rel obj diff = max "
         "|fuel - vec objective| / |vec objective|."
     )
 
@@ -416,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.search_steps:
         print("\nFinal-time searches with offboard.plan (median)")
         header = (
-            f"{'N':>5} | {'mode':<9} | {'ms':>8} | {'solves':>6} | {'tf, s':>8} | "
+            f"{'N':>5} | {'mode':<13} | {'ms':>8} | {'solves':>6} | {'tf, s':>8} | "
             f"{'fuel, m/s':>9}"
         )
         print(header)
@@ -424,10 +436,10 @@ def main(argv: list[str] | None = None) -> int:
         for n in args.search_steps:
             r = bench_search(m, n, args.repeats)
             search[n] = r
-            for mode in ("min_time", "min_fuel"):
+            for mode in ("min_time", "min_time cold", "min_fuel"):
                 s = r[mode]
                 print(
-                    f"{n:>5} | {mode:<9} | {s['ms']:>8.2f} | {s['solves']:>6} | "
+                    f"{n:>5} | {mode:<13} | {s['ms']:>8.2f} | {s['solves']:>6} | "
                     f"{s['tf']:>8.4f} | {s['fuel']:>9.4f}",
                     flush=True,
                 )

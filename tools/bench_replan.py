@@ -21,9 +21,12 @@ First, without a SITL (``--offline-runs``, 0 to skip): the replanner's solve
 path alone, in this process, at N = 50 on each mission: a `Replanner` is
 driven through the mission at 20 Hz from the current plan's own state plus
 1 mm / 1 mm/s noise (as a tracked flight sees it), once with the planner's
-kept structures and solvers (the default) and once with them dropped before
-every replan (``cold``: each replan builds and sets up its program afresh,
-as before the cache), the two round-robin; median, p99 and max in ms.
+kept structures and solvers (``kept``), once also preparing the next
+replan after each one (``prepared``, untimed: what the runner does on its
+idle ticks, `Replanner.prepare`) and once with the structures dropped
+before every replan (``cold``: each replan builds and sets up its program
+afresh, as before the cache), round-robin, the cache emptied before each
+pass; median, p99 and max in ms.
 In flight the latency also holds the runner's other threads (the GIL is
 switched every 5 ms), so the flown figures are higher.
 """
@@ -87,10 +90,13 @@ def fuel_vs_clarabel(runner: Runner, samples: int = 40) -> float:
     return float(np.median(ratios)) if ratios else float("nan")
 
 
-def offline_latencies(name: str, steps: int, cold: bool, seed: int) -> np.ndarray:
+def offline_latencies(name: str, steps: int, mode: str, seed: int) -> np.ndarray:
     """Replan latencies (ms) of one pass through mission ``name`` at 20 Hz.
 
-    ``cold``: the planner's kept structures are dropped before each replan.
+    ``mode``: "kept" (the planner's cache as it comes), "prepared" (also
+    `Replanner.prepare` for the next switch after each replan, untimed, as
+    the runner does on its idle ticks) or "cold" (the cache dropped before
+    each replan).
     """
     m = load_mission(name).with_steps(steps)
     first = plan(m)
@@ -101,29 +107,37 @@ def offline_latencies(name: str, steps: int, cold: bool, seed: int) -> np.ndarra
         t += r.settings.period_s
         switch = r.switch_time(t + 0.005)
         p, v, _ = r.reference(switch)
-        if cold:
+        if mode == "cold":
             PROGRAMS.clear()
         gc.collect()
         r.replan(switch, p + rng.normal(0, 1e-3, 3), v + rng.normal(0, 1e-3, 3),
                  deadline_s=1.0)  # fmt: skip
+        if mode == "prepared":
+            r.prepare(r.switch_time(t + r.settings.period_s + 0.005))
     return 1e3 * np.asarray(r.latencies_s)
 
 
+MODES = ("kept", "prepared", "cold")
+
+
 def offline(missions: list[str], steps: int, runs: int) -> None:
-    """Print the solve path's replan latency, kept against cold, per mission."""
+    """Print the solve path's replan latency per mode (`MODES`), per mission."""
     print(f"replan solve path without a SITL, N = {steps}, {runs} passes each "
-          "(kept and cold round-robin), wall ms")  # fmt: skip
-    print(f"{'mission':10s} {'mode':5s} {'n':>4s} {'med':>6s} {'p99':>6s} {'max':>6s}")
+          f"({', '.join(MODES)} round-robin, the cache emptied before each "
+          "pass), wall ms")  # fmt: skip
+    print(f"{'mission':10s} {'mode':8s} {'n':>4s} {'med':>6s} {'p99':>6s} {'max':>6s}")
     for name in missions:
-        lat: dict[str, list[np.ndarray]] = {"kept": [], "cold": []}
-        offline_latencies(name, steps, False, 0)  # warm-up
+        lat: dict[str, list[np.ndarray]] = {mode: [] for mode in MODES}
+        offline_latencies(name, steps, "kept", 0)  # warm-up
         for k in range(runs):
-            for mode in ("kept", "cold") if k % 2 == 0 else ("cold", "kept"):
-                lat[mode].append(offline_latencies(name, steps, mode == "cold", k))
+            shift = k % len(MODES)
+            for mode in MODES[shift:] + MODES[:shift]:
+                PROGRAMS.clear()
+                lat[mode].append(offline_latencies(name, steps, mode, k))
         for mode, parts in lat.items():
             a = np.concatenate(parts)
             p99 = np.percentile(a, 99)
-            print(f"{name:10s} {mode:5s} {len(a):4d} {np.median(a):6.2f} "
+            print(f"{name:10s} {mode:8s} {len(a):4d} {np.median(a):6.2f} "
                   f"{p99:6.2f} {a.max():6.2f}", flush=True)  # fmt: skip
 
 

@@ -24,6 +24,13 @@ Each replan (every ``1 / rate_hz`` vehicle s in the mission segment):
    plan flies until then) and the hold and landing move with its end;
    a landing whose start moved is planned again when the hold begins.
 
+Between replans (a tick with no replan due), the replanner prepares the
+next one (`Replanner.prepare`): it plans the tail of the current plan from
+the switch time expected next, once per remaining-mission shape, so the
+replan itself finds that shape's structure, solver and screened rows kept
+and is a data update (without a target: a target's final state is not
+known ahead).
+
 After ``max_failures`` rejections in a row the mission is abandoned: hold
 where the estimate is for the hold time, land, and end with
 ``Outcome.REPLAN_FAILED``.
@@ -134,6 +141,9 @@ class FlightReplanning:
             return None
         mt = ft - self.mission_start_ft
         if mt < self._next_mt:
+            if self.target is None:  # idle: warm the planner for the next replan
+                lead = self._lead_s(tick_s)
+                self.replanner.prepare(self.replanner.switch_time(self._next_mt + lead))
             return None
         self._next_mt = mt + self._period
         switch = self.replanner.switch_time(mt + self._lead_s(tick_s))

@@ -213,6 +213,7 @@ class Replanner:
         self.latencies_s: list[float] = []
         self.clipped_final = 0
         self.clipped_start = 0
+        self._prepared: set[tuple[float, int]] = set()
 
     @property
     def failed(self) -> bool:
@@ -332,6 +333,40 @@ class Replanner:
             self.failures += 1
         return ReplanResult(accepted, reason, switch_t, latency, found, remaining,
                             solves)  # fmt: skip
+
+    def prepare(self, switch_t: float) -> bool:
+        """Warm the planner for a replan at ``switch_t``, ahead of it (idle time).
+
+        Plans the remaining mission from the current plan's own state at
+        ``switch_t`` (what an undisturbed flight would replan from), so the
+        planner keeps that shape's structure, solver and screened rows
+        (`offboard.planning.parametric`, `planning.screening`): the replan
+        that follows at ``switch_t`` is then a data update of it, not a
+        first build. Nothing of the flight changes and the latency is not
+        counted. It plans twice: the first solve of a shape solves every
+        row and learns which to screen, the second sets up the screened
+        program's solver. Returns whether it planned (False past the
+        horizon, for a shape it already prepared, or when the tail is
+        infeasible or the solver failed).
+        """
+        if not self.active(switch_t):
+            return False
+        steps = remaining_steps(self.base.tf - switch_t, self.plan.dt)
+        key = (self.base.tf, steps)  # the remaining mission's shape, in effect
+        if key in self._prepared:
+            return False
+        self._prepared.add(key)
+        ref_p, ref_v, _ = self.reference(switch_t)
+        u_before = self.reference(switch_t - 0.5 * self.plan.dt)[2]
+        try:
+            remaining = remaining_mission(
+                self.base, switch_t, ref_p, ref_v, steps, None, None, u_before
+            )
+            for _ in range(2):
+                solve_plan(remaining.mission, self._planner, None, diagnose=False)
+        except (InfeasibleMission, SolverFailed, InputError, ValueError):
+            return False
+        return True
 
     def _warm_start(self, switch_t: float, m: Mission) -> np.ndarray | None:
         """The current plan on the new grid, as the QP's initial z (r, then u)."""

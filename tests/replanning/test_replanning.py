@@ -16,6 +16,8 @@ from offboard.guidance.tracking import Envelope, TrackingController, TrackingGai
 from offboard.mission.file import load_mission
 from offboard.mission.model import TimeMode
 from offboard.planning import plan
+from offboard.planning.formulation import socp_shape
+from offboard.planning.parametric import PROGRAMS
 from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
 from offboard.replanning import (
     Arrival,
@@ -52,6 +54,35 @@ def test_replan_from_the_planned_state_reproduces_the_tail(flown, k):
     assert result.plan.fuel == pytest.approx(tail_fuel, rel=1e-6)
     assert np.abs(result.plan.position - p.position[k:]).max() < 1e-3
     assert r.plan is result.plan and r.plan_t0 == p.t[k]
+
+
+@pytest.mark.parametrize("k", [12, 31])
+def test_prepare_warms_the_next_replan_and_changes_nothing(flown, k):
+    """`Replanner.prepare`: the replan then reuses a kept, screened structure."""
+    m, p = flown
+    PROGRAMS.clear()
+    r, fresh = _replanner(m, p), _replanner(m, p)
+    assert r.prepare(p.t[k])
+    assert not r.prepare(p.t[k])  # once per shape
+    assert r.plan is p and r.latencies_s == [] and r.accepted == 0
+    hits = PROGRAMS.hits
+    est_p, est_v = p.position[k] + 2e-3, p.velocity[k] - 1e-3
+    result = r.replan(p.t[k], est_p, est_v, deadline_s=10.0)
+    assert PROGRAMS.hits == hits + 1  # a data update of the prepared shape
+    remaining = result.remaining.mission
+    ws = PROGRAMS._free[socp_shape(remaining)][-1]
+    assert ws.screen.reduced is not None and ws.uses == 3  # 2 prepared + 1
+    PROGRAMS.clear()
+    unprepared = fresh.replan(p.t[k], est_p, est_v, deadline_s=10.0)
+    assert result.accepted and unprepared.accepted
+    assert result.plan.fuel == pytest.approx(unprepared.plan.fuel, rel=1e-6)
+    assert np.abs(result.plan.position - unprepared.plan.position).max() < 1e-4
+
+
+def test_prepare_past_the_horizon_does_nothing(flown):
+    m, p = flown
+    r = _replanner(m, p)
+    assert not r.prepare(m.tf - 0.5 * r.settings.min_horizon_s)
 
 
 def test_min_arrival_from_the_planned_state_keeps_the_minimum_time():
