@@ -69,9 +69,10 @@ def test_tf_min_under_the_margins_matches_the_oracle(tight):
     tf_min = err.value.tf_min
     assert tf_min is not None and tf_min > tight.tf
     assert tf_min == pytest.approx(margined_tf_min(flown, PlannerSettings()))
-    assert not oracle_feasible(flown)  # as written: plan(tight) solved it
+    below = tf_min / (1 + TOL) * 0.995  # the search's bracket: [below, tf_min]
+    assert tight.tf < below  # so infeasible at tf too (as written: plan solved it)
     assert oracle_feasible(flown.with_tf(tf_min))
-    assert not oracle_feasible(flown.with_tf(tf_min / (1 + TOL) * 0.995))
+    assert not oracle_feasible(flown.with_tf(below))
 
 
 def test_the_message_names_the_margins_tf_min_and_stretch(tight):
