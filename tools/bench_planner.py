@@ -9,8 +9,9 @@ What is measured, on the shipped mission ``table_4_2``:
      solver (``plan.stats.solve_s``) parts of it. After the warm-up the
      mission's structure and Clarabel solver are cached
      (`offboard.planning.parametric`): each call is a data update;
-   - ``cold``: the same call with the cache emptied first (a first plan of
-     a new mission shape: build, assemble, Clarabel setup, every row);
+   - ``cold``: the same call on an empty cache (`ProgramCache.scratch`: a
+     first plan of a new mission shape: build, assemble, Clarabel setup,
+     every row; the other methods' structures are kept);
    - ``rows``: the kept structure without screening
      (``PlannerSettings(screen=False)``: every room and corridor row solved);
    - ``qoco``: ``offboard.plan`` with the "qoco" backend (kept QOCO solver);
@@ -26,8 +27,8 @@ What is measured, on the shipped mission ``table_4_2``:
 2. The final-time searches (``TimeMode.MIN_TIME`` and ``TimeMode.MIN_FUEL``)
    through ``offboard.plan`` at ``--search-steps``: wall time, number of
    solves and the tf found; ``min_time cold`` is the minimum-time search
-   with the cache emptied first (its first probes build and solve every
-   row).
+   on an empty cache (its probes build their shapes and solve every row on
+   first use).
 
 3. The ``qpsolvers`` backend (minimum-energy QP, polyhedral thrust set) at
    ``--qp-steps``, timed against the SOCP planner, with its fuel relative
@@ -175,8 +176,8 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
     rows = PlannerSettings(screen=False)
 
     def cold() -> offboard.Plan:
-        PROGRAMS.clear()
-        return offboard.plan(mn)
+        with PROGRAMS.scratch():
+            return offboard.plan(mn)
 
     runs = round_robin(
         {
@@ -244,8 +245,8 @@ def bench_search(m: Mission, n: int, repeats: int) -> dict[str, Any]:
     }
 
     def cold() -> offboard.Plan:
-        PROGRAMS.clear()
-        return offboard.plan(modes["min_time"])
+        with PROGRAMS.scratch():
+            return offboard.plan(modes["min_time"])
 
     calls = {name: (lambda mm=mm: offboard.plan(mm)) for name, mm in modes.items()}
     calls["min_time cold"] = cold
@@ -418,8 +419,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(
         "  planner build/solve: formulation (a cached structure's data update) "
-        "and Clarabel (update + solve) parts from plan.stats; cold: cache "
-        "emptied before each call; rows: no screening (every room and corridor "
+        "and Clarabel (update + solve) parts from plan.stats; cold: on an "
+        "empty cache (a first plan); rows: no screening (every room and corridor "
         "row solved); qoco: the qoco backend; rel obj diff = max "
         "|fuel - vec objective| / |vec objective|."
     )

@@ -147,6 +147,21 @@ class ProgramCache:
         with self._lock:
             self._free.clear()
 
+    @contextmanager
+    def scratch(self) -> Iterator[None]:
+        """An empty cache for the block, the workspaces before it back after.
+
+        What a first plan of every shape costs, measured without dropping
+        the structures other callers keep (`tools/bench_planner.py`).
+        """
+        with self._lock:
+            kept, self._free = self._free, OrderedDict()
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._free = kept
+
 
 PROGRAMS = ProgramCache()
 """The planner's one cache of SOCP workspaces (`convex` solves through it)."""
