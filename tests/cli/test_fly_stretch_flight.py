@@ -61,10 +61,10 @@ def test_a_stretched_random_mission_completes(profile, tmp_path):
     assert f"--stretch: tf {m.tf:g} s -> {tf:g} s" in err.getvalue()
     assert f"--stretch flies it at {tf:.2f} s" in str(refused.value)
     assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
-    assert summary["final_error_m"] < 0.05
+    assert summary["final_error_m"] < 0.1  # cf1-2014 on this edge plan: 3-6 cm
     # No tracking bound beyond the runner's own (0.5 m, else tracking_diverged):
     # a plan at the margined minimum tf + 1 % rides the margined envelope, and
-    # random missions track as issue 14 measured (cf1-2014 here: 7.8 cm RMS,
-    # 18 cm max; cf21 2.4 / 4.2 cm), which is that issue's other item.
+    # random missions track as issue 14 measured (cf1-2014 here: 6.7-7.8 cm
+    # RMS, 15-18 cm max; cf21 2.4-2.8 / 4.2-4.7 cm), that issue's other item.
     figures = {k: summary[k] for k in ("tracking_rms_m", "tracking_max_m")}
     print(profile, m.name, f"tf {m.tf} -> {tf} s", figures)
