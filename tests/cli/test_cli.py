@@ -21,6 +21,7 @@ import pytest
 
 import offboard
 from offboard.cli.main import main as offboard_main
+from offboard.planning.parametric import PROGRAMS
 from sitl.cli import main as sitl_main
 
 START = (-1.0, -1.0, 1.0)
@@ -115,8 +116,9 @@ def _fuel_of(fields: dict[str, str]) -> float:
 
 @pytest.fixture(scope="module")
 def socp_json() -> dict:
-    """``offboard plan table_4_2 --json``, parsed."""
-    proc = _plan("table_4_2", "--json")
+    """``offboard plan table_4_2 --json``, parsed (a first plan, as a process's)."""
+    with PROGRAMS.scratch():  # no structure kept from earlier tests
+        proc = _plan("table_4_2", "--json")
     assert proc.returncode == 0, proc.stderr
     return _one_json(proc.stdout)
 
@@ -306,10 +308,8 @@ def test_the_plan_command_prints_the_in_process_plan(socp_json):
     assert proc.returncode == 0, proc.stderr
     obj = _one_json(proc.stdout)
     assert obj["status"] == "optimal" and PLAN_KEYS <= obj.keys()
-    # the same optimum to the solver's tolerance: an in-process plan may come
-    # from a kept, screened structure (planning.screening), the process's is cold
-    assert obj["fuel"] == pytest.approx(socp_json["fuel"], rel=1e-7)
-    np.testing.assert_allclose(obj["position"], socp_json["position"], atol=1e-6)
+    assert obj["fuel"] == pytest.approx(socp_json["fuel"], rel=1e-9)
+    np.testing.assert_allclose(obj["position"], socp_json["position"], atol=1e-9)
 
 
 @pytest.mark.flight

@@ -23,6 +23,7 @@ from offboard.mission import limits
 from offboard.mission.file import load_mission, mission_from_dict
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm
+from offboard.planning.parametric import PROGRAMS
 
 BASE_TEXT = (SHIPPED_DIR / "table_4_2.toml").read_text()
 BASE = tomllib.loads(BASE_TEXT)
@@ -235,8 +236,10 @@ def test_deep_tables_are_refused(tmp_path):
 
 def test_two_thousand_identical_corridors_plan_as_one(tmp_path):
     """2000 copies of a corridor: the plan of one copy, one block in the program."""
-    one = _plan(tmp_path, dumps(_doc(corridors=[_corridor()])))
-    many = _plan(tmp_path, dumps(_doc(corridors=[_corridor()] * 2000)))
+    with PROGRAMS.scratch():  # each a first plan: no structure kept from the other
+        one = _plan(tmp_path, dumps(_doc(corridors=[_corridor()])))
+    with PROGRAMS.scratch():
+        many = _plan(tmp_path, dumps(_doc(corridors=[_corridor()] * 2000)))
     assert one[0] == many[0] == 0
     assert many[1]["fuel"] == pytest.approx(one[1]["fuel"], rel=1e-9)
     np.testing.assert_allclose(many[1]["position"], one[1]["position"], atol=1e-9)
