@@ -7,8 +7,9 @@ CPU through Mesa's lavapipe) with a fresh HOME, and captures every tab of
 the recording's blueprint through the viewer's own screenshot path
 (`offboard.recording.render`). Prints the files written, the share of the
 3D view that is background, and any view without data. Exit codes: 0 ok,
-1 a view has no data or the 3D view is blank, 2 bad input or no display
-stack (the reason is printed).
+1 a view has no data, the 3D view is blank or the viewer failed (did not
+load the file in time, say), 2 bad input or no display stack (the reason
+is printed).
 """
 
 from __future__ import annotations
@@ -42,9 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     if reason is not None:
         print(f"render_recording: cannot render here: {reason}", file=sys.stderr)
         return 2
-    with viewer_session(args.recording) as session:
-        opened = session.opened_at_s
-        result = render_tabs(session, args.out, args.at)
+    try:
+        with viewer_session(args.recording) as session:
+            opened = session.opened_at_s
+            result = render_tabs(session, args.out, args.at)
+    except (TimeoutError, RuntimeError, ConnectionError) as exc:
+        print(f"render_recording: the viewer failed: {exc}", file=sys.stderr)
+        return 1
     if opened is not None:
         print(f"opened with the time cursor at {opened:.2f} s")
     for path in result.screenshots:

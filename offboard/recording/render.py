@@ -120,8 +120,9 @@ def _connect_loaded(
         try:
             client = ViewerClient(url)
             state = client.get_state()
-            loaded = any(r.timelines for r in state.recordings)
-            if loaded and not state.loading and state.views:
+            # a recording (with or without timelines: a flight that never
+            # took off has only its static scene), fully read, with views
+            if state.recordings and not state.loading and state.views:
                 return client
         except (ConnectionError, RuntimeError) as exc:  # not listening yet
             last = exc
