@@ -257,7 +257,10 @@ def _slug(name: str) -> str:
 
 def _has_data(client: ViewerClient, origin: str) -> bool:
     """Whether anything is logged at or under ``origin``."""
-    schema = client.get_recording_schema(entity_path=origin, max_entities=200)
+    try:
+        schema = client.get_recording_schema(entity_path=origin, max_entities=200)
+    except (RuntimeError, ConnectionError):  # "has nothing at or below" (NotFound)
+        return False
     return any(e.components for e in schema.entities)
 
 

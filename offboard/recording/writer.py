@@ -135,6 +135,7 @@ class FlightRecorder:
         self._stop = threading.Event()
         self._plans = 0
         self._last_path_point: FloatArray | None = None
+        self._airframe_logged = False
         self._flush_failed = False
         self._closed = False
         self._previous_sigterm: object = None
@@ -499,6 +500,9 @@ class FlightRecorder:
             self._scalars(f"/series/u/{a}/commanded", ns, u[:, i])
             self._scalars(f"/series/error/{a}", ns, ref_p[:, i] - est_p[:, i])
         error_m = np.array([k.error_m for k in ticks])
+        if not self._airframe_logged:  # drawn once there is a pose for it
+            log_airframe(self._rec)
+            self._airframe_logged = True
         self._extent.add_ticks(ns, est_p, error_m)
         self._scalars("/series/error/norm", ns, error_m)
         self._scalars("/series/thrust/commanded", ns, np.linalg.norm(u, axis=1))
@@ -557,6 +561,5 @@ class FlightRecorder:
         )
 
     def _log_styles(self) -> None:
-        """Names, colours and widths of the flown series, and the airframe (static)."""
+        """Names, colours and widths of the flown series (static)."""
         log_flown_styles(self._rec)
-        log_airframe(self._rec)
