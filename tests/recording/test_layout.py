@@ -214,6 +214,7 @@ def test_closest_pair_is_where_the_summary_says():
     assert closest_pair(paths, {"separation": {"mission": {"pair": None}}}) is None
     bp = swarm_blueprint(paths, (np.full(3, -3.0), np.full(3, 3.0)))
     assert isinstance(bp, rrb.Blueprint)
+    assert bp.time_panel.timeline == "mission_time"  # the swarm's common clock
     origins = {str(v.origin) for v in _views(bp.root_container)}
     assert {"/", "/series/separation", "/metadata/summary"} <= origins
 
