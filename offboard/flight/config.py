@@ -27,7 +27,7 @@ class FlyConfig:
     thrust_scale: float = 1.0
     ff_lead_s: float | None = None  # s (FlightPlan.reference); None: the vehicle's
     # attitude lag (offboard.vehicle.model: 0.25 s for cf1-2014, as always)
-    ff_lead_z_s: float = 0.05
+    ff_lead_z_s: float | None = None  # s; None: the vehicle's thrust lag
     thrust_margin: float = 0.1
     jerk_max: float = 7.0  # m/s^3: the plans' thrust-vector rate (with_margins)
     tilt_margin_deg: float = 5.0

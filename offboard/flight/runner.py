@@ -79,7 +79,12 @@ from offboard.flight_plan.stretch import (
     plan_with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
+from offboard.guidance.gain_design import vehicle_gains
 from offboard.guidance.step import Guidance, Setpoint
+from offboard.guidance.vehicle_compensation import (
+    lead_lags,
+    tilt_world_from_q_ned_frd,
+)
 from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission, resolve_mission
 from offboard.mission.model import Mission, MissionError
@@ -96,6 +101,16 @@ from protocol.codec import Codec
 from protocol.link import UdpLink
 
 _OR_PX4 = f", or {PX4} (read from the vehicle)"
+LIFT_OFF_M = 0.005
+"""The estimate this far above the ground (m) is a lift-off ..."""
+LIFT_OFF_WAIT_S = 2.0
+"""... waited for at most this long, vehicle s ..."""
+SPOOL_RATE_M_S3 = 2.0
+"""... while the thrust efficiency rises at this rate, m/s^2 per s (20 % of
+gravity in a second)."""
+LANDING_LEAD_S = 0.5
+"""A Ctrl-C landing starts this far ahead on the plan, vehicle s (its planning,
+tens of ms of wall time, done by then even at 10x)."""
 """What else ``--vehicle`` takes, for the message of an unknown one."""
 PROGRESS_S = 0.5
 """Flight-time interval of the progress lines, s."""
@@ -173,6 +188,8 @@ class Runner:
         self._landing = False
         self._takeover = False
         self._flight_t0 = 0.0
+        self._lifted_off = True  # until a take-off from the ground begins
+        self._lift_wait_t0 = 0.0
         self._next_progress = 0.0
         self._flown: Mission | None = None
         self._planned: FlownPlan | None = None  # plan_mission's, once planned
@@ -192,6 +209,13 @@ class Runner:
             return self.config.ff_lead_s
         return self.vehicle_model.attitude_lag_s if self.vehicle_model else 0.0
 
+    @property
+    def ff_lead_z_s(self) -> float:
+        """The vertical feed-forward lead, s: configured, else the motors' lag."""
+        if self.config.ff_lead_z_s is not None:
+            return self.config.ff_lead_z_s
+        return self.vehicle_model.thrust_lag_s if self.vehicle_model else 0.0
+
     def _use_vehicle(self, vehicle: VehicleModel) -> None:
         """Fly ``vehicle``: the mission checked against it, its thrust model.
 
@@ -207,7 +231,11 @@ class Runner:
         self.vehicle_model = vehicle
         self._guidance = Guidance(
             self.mission.vehicle, thrust_model(vehicle, self.config.thrust_scale),
-            yaw_mode=self.config.yaw_mode,
+            yaw_mode=self.config.yaw_mode, drag_per_s=vehicle.drag_per_s,
+            tilt_correction_per_s=vehicle.tilt_correction_per_s,
+            lag_s=lead_lags(vehicle), gains=vehicle_gains(vehicle),
+            rotor_radius_m=vehicle.rotor_radius_m,
+            rotor_height_m=vehicle.rotor_height_m,
         )  # fmt: skip
 
     def _vehicle_label(self) -> str:
@@ -344,10 +372,15 @@ class Runner:
         thrust = f"map {v.thrust.path}"
         if not isinstance(v.thrust, FittedMap):
             thrust = f"linear, hover fraction {v.thrust.hover_fraction:.4g}"
+        gains = self.guidance.tracker.gains
         return {"name": v.name, "source": v.source, "mass_kg": v.mass_kg,
                 "thrust_min_n": v.thrust_min_n, "thrust_max_n": v.thrust_max_n,
                 "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
-                "ff_lead_s": self.ff_lead_s}  # fmt: skip
+                "thrust_lag_s": v.thrust_lag_s, "drag_per_s": list(v.drag_per_s),
+                "tilt_correction_per_s": v.tilt_correction_per_s,
+                "ff_lead_s": self.ff_lead_s, "ff_lead_z_s": self.ff_lead_z_s,
+                "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
+                          "ki": gains.ki_active.tolist()}}  # fmt: skip
 
     def plan_mission(self) -> Plan:
         """The mission's preflight plan with the flight's margins; no vehicle needed.
@@ -415,9 +448,23 @@ class Runner:
         return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: planner trouble: {exc}")
 
     def _margins(self) -> Margins:
-        """The flight's thrust, tilt and jerk margins (`FlyConfig`)."""
+        """The flight's thrust, tilt and jerk margins (`FlyConfig`).
+
+        The thrust margin keeps ``thrust_margin`` of the range back for the
+        feedback, plus the vehicle's thrust uncertainty
+        (`VehicleModel.thrust_uncertainty`: a vehicle that much weaker than
+        its model still has that feedback margin at the top).
+        """
         c = self.config
-        return Margins(c.thrust_margin, math.radians(c.tilt_margin_deg), c.jerk_max)
+        thrust = c.thrust_margin
+        v = self.vehicle_model
+        if v is not None:
+            thrust += (
+                v.thrust_uncertainty
+                * v.thrust_max_n
+                / (v.thrust_max_n - v.thrust_min_n)
+            )
+        return Margins(thrust, math.radians(c.tilt_margin_deg), c.jerk_max)
 
     def _with_margins(self) -> Mission:
         """The mission as flown: the flight's thrust, tilt and jerk margins."""
@@ -488,6 +535,14 @@ class Runner:
 
     def _fly(self) -> None:
         assert self.flight is not None
+        first = self.flight.segments[0]
+        if first.name == "takeoff" and first.plan is not None:
+            self._lifted_off = False
+            self._lift_wait_t0 = self.session.now()
+            self.guidance.ground_z_world = float(first.plan.position[0, 2])
+            if self.state.q_ned_frd is not None:  # its bias, on level ground
+                tilt = tilt_world_from_q_ned_frd(self.state.q_ned_frd)
+                self.guidance.lean.set_ground_tilt(tilt)
         self.session.in_flight = True
         self._flight_t0 = self.session.now()
         if self.replanning is not None:
@@ -522,10 +577,11 @@ class Runner:
         assert self.flight is not None
         if self.stop.is_set() and not self._landing:
             self._land_now(t)  # flies on until the landing is planned
+        self._wait_for_lift_off(t)
         ft = t - self._flight_t0
         if self.member is not None:
             self._pass_gate(t, ft)
-        ref = self.flight.reference(ft, self.ff_lead_s, self.config.ff_lead_z_s)
+        ref = self.flight.reference(ft, self.ff_lead_s, self.ff_lead_z_s)
         est = self.session.estimate(t)
         yaw = self.session.yaw()
         sp = self.guidance.step(t, ref, est, yaw)
@@ -533,6 +589,34 @@ class Runner:
             sp = self.guidance.idle(yaw)
         self._account(ft, ref, est, sp)
         return sp
+
+    def _wait_for_lift_off(self, t: float) -> None:
+        """A take-off starts when the vehicle leaves the ground.
+
+        Until the estimate is `LIFT_OFF_M` above the ground, the take-off
+        plan waits at its start (the flight clock is held) while the thrust
+        efficiency (the z integral) rises at `SPOOL_RATE_M_S3`: a vehicle
+        weaker than its thrust model (a thrust-map error, a tired cell)
+        lifts off at its own hover thrust, and the plan then starts with
+        that thrust learned (it otherwise climbed away from a vehicle still
+        on the ground: 5 cm behind at 0.5 s). At most `LIFT_OFF_WAIT_S`.
+        """
+        if self._lifted_off:
+            return
+        ground = self.guidance.ground_z_world
+        height = self.session.estimate(t).position_world[2] - (ground or 0.0)
+        waited = t - self._lift_wait_t0
+        self._flight_t0 = t  # the plan waits at its start; it starts at lift-off
+        if height < LIFT_OFF_M and waited < LIFT_OFF_WAIT_S:
+            self.guidance.spool_up(t, SPOOL_RATE_M_S3)
+            return
+        self._lifted_off = True
+        if self.replanning is not None:
+            self.replanning.flight_t0 = t
+        self.progress(f"lift-off after {waited:.2f} s")
+        if self.recorder is not None:
+            assert self.flight is not None
+            self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
     def _pass_gate(self, t: float, ft: float) -> None:
         """Swarm flights: end the wait at the start when the whole swarm is there."""
@@ -548,23 +632,31 @@ class Runner:
                 self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
     def _land_now(self, t: float) -> None:
-        """Ctrl-C in flight: plan a landing from the state now, then fly it.
+        """Ctrl-C in flight: plan a landing, then fly it.
 
         The landing is planned in a worker thread (`LandingWorker`) while
-        the current plan is flown on; it starts at the flight time it was
-        planned for. A landing that cannot be planned ends the flight, and
-        the vehicle's own failsafe lands it.
+        the current plan is flown on, from the reference state
+        ``LANDING_LEAD_S`` ahead, and starts there: the vehicle flies on
+        along the plan while the landing is planned, so the landing starts
+        where it will be, not where it was (planned from the state at the
+        key press, a landing began up to 0.2 m behind a moving vehicle). A
+        landing that cannot be planned ends the flight, and the vehicle's
+        own failsafe lands it.
         """
         worker = self._landing_worker
         if not worker.started:
-            est, ft = self.session.estimate(t), t - self._flight_t0
+            assert self.flight is not None
+            ft = t - self._flight_t0 + LANDING_LEAD_S  # where the plan will be
+            ahead = self.flight.reference(ft)
             self.progress("interrupted: landing")
-            worker.start(est.position_world, est.velocity_world, ft)
+            worker.start(ahead.position, ahead.velocity, ft)
             return
         if not worker.done:
             return
         if worker.flight is None:
             raise FlightEnded(Outcome.PLAN_INFEASIBLE, f"landing: {worker.error}")
+        if t - self._flight_t0 < worker.flight.segments[0].start_t:
+            return  # not there yet: the current plan leads to its start
         self.flight = worker.flight
         self._landing = True
         if self.recorder is not None:

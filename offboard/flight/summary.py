@@ -128,6 +128,9 @@ class FlightSummary:
             flight ended before one was chosen.
         link: the protocol flown over, ``"mavlink"`` or ``"crtp"``
             (`offboard.flight.link.LinkKind`).
+        segment_max_m: the largest error against the plan in each segment
+            flown, m (``takeoff``, ``mission``, ``hold``, ``land``; not the
+            touchdown, whose reference sinks below the floor by design).
     """
 
     outcome: Outcome
@@ -150,6 +153,7 @@ class FlightSummary:
     rejected: Mapping[str, Mapping[str, int]] = field(default_factory=dict)
     position_source: str | None = None
     link: str | None = None
+    segment_max_m: Mapping[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, object]:
         """The JSON object of ``offboard fly --json`` (``outcome`` first)."""
@@ -176,6 +180,7 @@ class FlightSummary:
         out["rejected"] = {k: dict(v) for k, v in self.rejected.items()}
         out["position_source"] = self.position_source
         out["link"] = self.link
+        out["segment_max_m"] = dict(self.segment_max_m)
         return out
 
     def text_lines(self) -> list[str]:
@@ -202,6 +207,7 @@ class FlightLog:
     segments: list[str] = field(default_factory=list)
     position_source: str | None = None
     link: str | None = None
+    segment_max_m: dict[str, float] = field(default_factory=dict)
     _fuel_tick: tuple[float, float] | None = None
 
     def add_tick(
@@ -223,6 +229,9 @@ class FlightLog:
                 position, m (kept during the hold).
         """
         self.flight_error.add(error_m)
+        if segment != "touchdown":  # its reference sinks below the floor by design
+            worst = self.segment_max_m.get(segment, 0.0)
+            self.segment_max_m[segment] = max(worst, error_m)
         if segment == "mission":
             self.mission_error.add(error_m)
         self._add_fuel(ft, segment == "mission", u_norm)
@@ -275,4 +284,5 @@ class FlightLog:
             rejected=rejected or {},
             position_source=self.position_source,
             link=self.link,
+            segment_max_m=dict(self.segment_max_m),
         )

@@ -1,11 +1,15 @@
 """Take-off, hold and landing around a mission plan: the whole `FlightPlan`.
 
 Take-off and landing are lossless-convex plans too, planned like the
-mission with the same vehicle and room: the minimum feasible time is found,
-then the segment is planned at ``SLOW_FACTOR`` times that (a gentle, not a
-thrust-saturated, manoeuvre), at least ``MIN_SEGMENT_S``. The landing ends
-at rest ``FLARE_HEIGHT`` above the ground, then the reference sinks at
-``TOUCHDOWN_SPEED`` to below it.
+mission with the same vehicle: the minimum feasible time is found, then the
+segment is planned at ``SLOW_FACTOR`` times that (a gentle, not a
+thrust-saturated, manoeuvre), at least ``MIN_SEGMENT_S``. Their room is the
+box between the two ends (``BOX_MARGIN`` wider), so a fuel-optimal transfer
+cannot overshoot its height and come back (a take-off planned in the whole
+room climbed 27-38 cm above its end); a transfer that cannot stay in that
+box (a landing begun while moving) is planned in the mission's room. The
+landing ends at rest ``FLARE_HEIGHT`` above the ground, then the reference
+sinks at ``TOUCHDOWN_SPEED`` to below it.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import numpy as np
 
 from offboard.flight_plan.segments import FlightPlan, Segment
 from offboard.mission.model import Mission, TimeMode
-from offboard.planning import Plan, PlannerSettings, plan
+from offboard.planning import InfeasibleMission, Plan, PlannerSettings, plan
 
 SLOW_FACTOR = 2.5
 """Take-off and landing last this many times their minimum time."""
@@ -31,15 +35,56 @@ TOUCHDOWN_SPEED = 0.25
 """... then the reference descends at this speed, m/s, to below the ground."""
 TAKEOFF_STEPS = 40
 """ZOH intervals of a take-off or landing plan."""
+BOX_MARGIN = 0.005
+"""The transfer's box reaches this far beyond its two ends, m."""
 DEFAULT_SETTINGS = PlannerSettings()
 
 
 def transfer_plan(
     mission: Mission, name: str, p0, v0, p1, v1, settings: PlannerSettings
 ) -> Plan:
-    """A gentle lossless-convex transfer between two states in the mission's room."""
+    """A gentle lossless-convex transfer between two states, inside their box.
+
+    Raises:
+        InfeasibleMission: not even in the mission's room.
+    """
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     lower = mission.room_lower.copy()
     lower[2] = min(lower[2], p0[2], p1[2])  # the ground may lie below the room floor
+    upper = mission.room_upper.copy()
+    box = _box(p0, np.asarray(v0, float), p1, (lower, upper))
+    if np.all(box[0] <= box[1]):  # else an end outside the room: its plan says so
+        try:
+            return _transfer(mission, name, p0, v0, p1, v1, settings, box)
+        except InfeasibleMission:
+            pass
+    return _transfer(mission, name, p0, v0, p1, v1, settings, (lower, upper))
+
+
+def _box(
+    p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, room: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The transfer's box: between its ends' heights, and across if it starts at rest.
+
+    From rest the box is the one spanned by the two ends (``BOX_MARGIN``
+    wider). Moving, the vehicle must brake first, and how far is the
+    plan's to choose: the box keeps only the heights (no climb above the
+    higher end, no dip below the lower) and the room's walls (a box sized
+    to a braking distance made the plan brake harder than the vehicle
+    follows).
+    """
+    lo, hi = room[0].copy(), room[1].copy()
+    axes = slice(0, 3) if not np.any(v0) else slice(2, 3)
+    lo[axes] = np.maximum(np.minimum(p0, p1)[axes] - BOX_MARGIN, lo[axes])
+    hi[axes] = np.minimum(np.maximum(p0, p1)[axes] + BOX_MARGIN, hi[axes])
+    return lo, hi
+
+
+def _transfer(
+    mission: Mission, name: str, p0, v0, p1, v1, settings: PlannerSettings,
+    room: tuple[np.ndarray, np.ndarray],
+) -> Plan:  # fmt: skip
+    """The transfer in ``room`` (lower, upper corners, world, m)."""
     v = mission.vehicle
     gentle_thrust = v.thrust_min + THRUST_MARGIN * (v.thrust_max - v.thrust_min)
     base = dataclasses.replace(
@@ -47,7 +92,8 @@ def transfer_plan(
         vehicle=dataclasses.replace(v, thrust_max=gentle_thrust),
         name=f"{mission.name}:{name}",
         steps=TAKEOFF_STEPS,
-        room_lower=lower,
+        room_lower=room[0],
+        room_upper=room[1],
         start_position=np.asarray(p0, float),
         start_velocity=np.asarray(v0, float),
         final_position=np.asarray(p1, float),

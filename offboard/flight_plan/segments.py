@@ -79,19 +79,26 @@ class FlightPlan:
     def reference(
         self, t: float, ff_lead_s: float = 0.0, ff_lead_z_s: float = 0.0
     ) -> Reference:
-        """Reference state at flight time ``t``, feed-forward ``ff_lead_s`` later.
+        """Reference state at flight time ``t``, its feed-forward led.
 
-        The lead lets the horizontal feed-forward anticipate the onboard
-        attitude loop's lag (the vehicle tilts ~0.1-0.2 s after it is asked
-        to). The vertical part acts through the collective thrust, which the
-        motors follow faster, so it has its own lead ``ff_lead_z_s``. The
-        position and velocity references are not shifted.
+        The vehicle points its thrust with its attitude loop, ``ff_lead_s``
+        late (its attitude lag), and sets the thrust's size with its motors,
+        ``ff_lead_z_s`` late (their lag). So the feed-forward ``u`` has the
+        direction the plan's ``u`` has ``ff_lead_s`` later and the size it
+        has ``ff_lead_z_s`` later: what the vehicle then delivers is the
+        plan's ``u`` on time (leading the horizontal components alone
+        mixes two times: when the thrust changes quickly, a horizontal
+        acceleration came out 15 % short). Across segment ends too: the
+        states join there. The position and velocity are not shifted.
         """
         ref = self._reference(t)
         u = ref.u.copy()
-        for axes, lead in ((slice(0, 2), ff_lead_s), (slice(2, 3), ff_lead_z_s)):
-            if lead > 0:  # across segment ends too: the states join there
-                u[axes] = self._reference(t + lead).u[axes]
+        if ff_lead_s > 0 or ff_lead_z_s > 0:
+            ahead = self._reference(t + ff_lead_s).u
+            size = float(np.linalg.norm(self._reference(t + ff_lead_z_s).u))
+            norm = float(np.linalg.norm(ahead))
+            if norm > 0.0:
+                u = ahead * (size / norm)
         return Reference(ref.position, ref.velocity, u, ref.segment)
 
     def _reference(self, t: float) -> Reference:

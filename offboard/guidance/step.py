@@ -21,6 +21,11 @@ from offboard.flight_plan import Reference
 from offboard.guidance.attitude import AttitudeCommander, YawMode
 from offboard.guidance.estimation import Estimate
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
+from offboard.guidance.vehicle_compensation import (
+    EstimatorLean,
+    drag_feedforward,
+    ground_effect_gain,
+)
 from offboard.mission.model import VehicleLimits
 from offboard.vehicle.thrust_model import ThrustModel
 from protocol.enums import TYPE_MASK_ATTITUDE
@@ -64,6 +69,16 @@ class Guidance:
         yaw_mode: how the yaw is commanded.
         yaw_hold: the yaw to hold, rad (None: the first one seen).
         adaptive_thrust: read the z integral as a thrust efficiency.
+        drag_per_s: the vehicle's drag, deceleration per unit velocity,
+            1/s, world x, y, z (`drag_feedforward`).
+        tilt_correction_per_s: its attitude estimator's tilt correction
+            rate, 1/s (`EstimatorLean`; 0: an estimate that does not lean).
+        lag_s: how far the vehicle's thrust vector lags the command, s,
+            world x, y, z: the feedback is led by it
+            (`offboard.guidance.tracking.LeadFilter`).
+        rotor_radius_m, rotor_height_m: its rotors' radius and their height
+            above the ground when landed, m (`ground_effect_gain`; radius 0:
+            no ground effect), once `ground_z_world` is known.
     """
 
     def __init__(
@@ -74,13 +89,24 @@ class Guidance:
         yaw_mode: YawMode = YawMode.HOLD,
         yaw_hold: float | None = None,
         adaptive_thrust: bool = True,
+        drag_per_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        tilt_correction_per_s: float = 0.0,
+        lag_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        rotor_radius_m: float = 0.0,
+        rotor_height_m: float = 0.0,
     ):
         self.limits = limits
         self.thrust_model = thrust_model
         self.tracker = TrackingController(
-            gains or TrackingGains(), Envelope.from_limits(limits)
+            gains or TrackingGains(), Envelope.from_limits(limits), lag_s
         )
         self.adaptive_thrust = adaptive_thrust
+        self.drag_per_s = np.array(drag_per_s, dtype=float)
+        self.lean = EstimatorLean(tilt_correction_per_s, drag_per_s[:2])
+        self.rotor_radius_m = rotor_radius_m
+        self.rotor_height_m = rotor_height_m
+        self.ground_z_world: float | None = None
+        """The ground's height, world, m (None: unknown, no ground effect)."""
         self._yaw_mode = yaw_mode
         self._yaw_hold = yaw_hold
         self._attitude: AttitudeCommander | None = None
@@ -94,9 +120,14 @@ class Guidance:
         of ``U`` and the total force scaled by ``(g + i_z) / g`` instead: the
         same thrust at hover, and horizontal accelerations no longer short by
         the same factor (a thrust-map error otherwise shows as a lateral lag).
+
+        The feed-forward carries the drag the planned velocity meets, and
+        the direction sent is corrected for the onboard estimator's lean
+        (`offboard.guidance.vehicle_compensation`).
         """
+        u_ff = drag_feedforward(ref.u, ref.velocity, self.drag_per_s)
         cmd = self.tracker.update(
-            t, ref.position, ref.velocity, ref.u, est.position_world, est.velocity_world
+            t, ref.position, ref.velocity, u_ff, est.position_world, est.velocity_world
         )
         u, scale = cmd.u_world, 1.0
         if self.adaptive_thrust:
@@ -111,7 +142,9 @@ class Guidance:
         if self._attitude is None:  # HOLD keeps the yaw found at the first step
             hold = yaw if self._yaw_hold is None else self._yaw_hold
             self._attitude = AttitudeCommander(self._yaw_mode, self.limits.mass, hold)
+        u = self.lean.correct(t, u, est.velocity_world)
         att = self._attitude.command(u, yaw, ref.velocity)
+        scale /= self._ground_gain(float(est.position_world[2]))
         return Setpoint(
             q_ned_frd=att.q_ned_frd,
             thrust=self.thrust_model.normalized_from_force(att.thrust_n * scale),
@@ -121,6 +154,22 @@ class Guidance:
             e_pos=cmd.e_pos,
             saturated=cmd.saturated,
         )
+
+    def spool_up(self, t: float, rate_m_s3: float) -> None:
+        """On the ground before lift-off: raise the thrust efficiency (z integral).
+
+        Args:
+            t: vehicle time, s (the step to come is at ``t`` or later).
+            rate_m_s3: how fast, m/s^2 per s of time since the previous call.
+        """
+        self.tracker.raise_integral(t, np.array([0.0, 0.0, rate_m_s3]))
+
+    def _ground_gain(self, z_world: float) -> float:
+        """The ground effect's thrust gain at height ``z_world`` (1: none known)."""
+        if self.ground_z_world is None:
+            return 1.0
+        height = z_world - self.ground_z_world + self.rotor_height_m
+        return ground_effect_gain(height, self.rotor_radius_m)
 
     def idle(self, yaw: float) -> Setpoint:
         """Level at ``yaw`` with zero thrust: what to stream on the ground."""

@@ -271,12 +271,18 @@ class TrackingController:
         envelope: the vehicle's bounds on ``U``.
     """
 
-    def __init__(self, gains: TrackingGains, envelope: Envelope) -> None:
+    def __init__(
+        self,
+        gains: TrackingGains,
+        envelope: Envelope,
+        lag_s: ArrayLike = (0.0, 0.0, 0.0),
+    ) -> None:
         self._gains = gains
         self._envelope = envelope
         self._ki = gains.ki_active
         self._integral = np.zeros(3)
         self._t_prev: float | None = None
+        self._lead = LeadFilter(lag_s)
 
     @property
     def gains(self) -> TrackingGains:
@@ -292,6 +298,20 @@ class TrackingController:
         """Forget the integral and the previous time (the next update is a first)."""
         self._integral = np.zeros(3)
         self._t_prev = None
+        self._lead.reset()
+
+    def raise_integral(self, t: float, rate: ArrayLike) -> None:
+        """Raise the integral at ``rate`` (m/s^2 per s, world, (3,)), to its limit.
+
+        Over the time since the previous update or raise: what the integral
+        would learn from an error the vehicle cannot show yet (a vehicle on
+        the ground short of thrust: `Guidance.spool_up`).
+        """
+        if self._t_prev is not None and t > self._t_prev:
+            limit = self._gains.integral_limit
+            step = _vec3(rate, "rate") * (t - self._t_prev)
+            self._integral = np.clip(self._integral + step, -limit, limit)
+        self._t_prev = t
 
     def update(
         self,
@@ -326,8 +346,9 @@ class TrackingController:
             raise ValueError(f"t = {t!r} s: before the previous update {self._t_prev}")
         e_pos = _vec3(ref_pos, "ref_pos") - _vec3(est_pos, "est_pos")
         e_vel = _vec3(ref_vel, "ref_vel") - _vec3(est_vel, "est_vel")
-        base = self._gains.kp * e_pos + self._gains.kd * e_vel + _vec3(ref_u, "ref_u")
         dt = 0.0 if self._t_prev is None else t - self._t_prev
+        feedback = self._lead.step(self._gains.kp * e_pos + self._gains.kd * e_vel, dt)
+        base = feedback + _vec3(ref_u, "ref_u")
         limit = self._gains.integral_limit
         candidate = np.clip(self._integral + self._ki * e_pos * dt, -limit, limit)
         raw = base + candidate
@@ -347,3 +368,47 @@ class TrackingController:
             saturated=bool(np.linalg.norm(raw - u) > _SATURATION_TOL),
             integral=candidate,
         )
+
+
+LEAD_RATIO = 0.3
+"""The lead filter's pole over its zero: ``(tau s + 1) / (LEAD_RATIO tau s + 1)``."""
+
+
+class LeadFilter:
+    """``(tau s + 1) / (LEAD_RATIO tau s + 1)`` per axis: the feedback ahead of a lag.
+
+    The vehicle turns its thrust vector with a lag ``tau`` (its attitude
+    loop's 63 % time, `offboard.vehicle.model.VehicleModel.attitude_lag_s`);
+    the position feedback, passed through this filter, cancels that lag's
+    first-order part and leaves one ``LEAD_RATIO`` times as long: the phase
+    the feedback loses to the vehicle at its crossover is given back.
+    Backward-Euler in the time step (variable rates are fine). ``tau = 0``
+    on an axis passes it through.
+
+    Args:
+        lag_s: ``tau`` per world axis, s, (3,), >= 0.
+    """
+
+    def __init__(self, lag_s: ArrayLike) -> None:
+        tau = _vec3(lag_s, "lag_s")
+        if np.any(tau < 0):
+            raise ValueError(f"lag_s = {tau.tolist()}: expected lags >= 0 s")
+        self._tau = tau
+        self._x: FloatArray | None = None
+        self._y = np.zeros(3)
+
+    def reset(self) -> None:
+        """Forget the filter's state (the next input passes through)."""
+        self._x = None
+
+    def step(self, x: FloatArray, dt: float) -> FloatArray:
+        """The filtered value of ``x`` after ``dt`` s (the first call passes ``x``)."""
+        if self._x is None or dt <= 0.0:
+            if self._x is None:
+                self._y = x.copy()
+            self._x = x.copy()
+            return self._y.copy()
+        pole = LEAD_RATIO * self._tau
+        y = (pole * self._y + self._tau * (x - self._x) + x * dt) / (pole + dt)
+        self._x, self._y = x.copy(), y
+        return y.copy()

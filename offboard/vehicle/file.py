@@ -8,6 +8,12 @@ The format (``docs/vehicles.md``; the shipped ``offboard/vehicle/shipped``)::
     thrust_min_n = 0.052           # N, > 0: the least total thrust it holds flying
     thrust_max_n = 0.557           # N, > thrust_min_n and > m g
     attitude_lag_s = 0.15          # s, >= 0: 63 % time of its attitude loop's step
+    drag_per_s = [0.25, 0.25, 0.28]  # optional, 1/s: drag deceleration per m/s
+    tilt_correction_per_s = 0.4    # optional, 1/s: its estimator's lean rate
+    thrust_lag_s = 0.072           # optional, s: its motors' time constant
+    rotor_radius_m = 0.023         # optional, m: for the ground effect (0: none)
+    rotor_height_m = 0.02          # optional, m: rotor plane above the ground, landed
+    thrust_uncertainty = 0.05      # optional, share: how much weaker it may fly (0)
 
     [thrust]
     model = "map"                  # a fitted thrust map ...
@@ -34,7 +40,8 @@ from protocol.frames import GRAVITY_M_S2
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "mass_kg", "thrust_min_n", "thrust_max_n")
-    + ("attitude_lag_s", "thrust"),
+    + ("attitude_lag_s", "thrust", "drag_per_s", "tilt_correction_per_s")
+    + ("thrust_lag_s", "rotor_radius_m", "rotor_height_m", "thrust_uncertainty"),
     "map": ("model", "map"),
     "linear": ("model", "hover_fraction"),
 }
@@ -119,7 +126,27 @@ def vehicle_from_dict(doc: dict[str, Any], folder: Path, source: str) -> Vehicle
         thrust=_thrust(root.table("thrust"), mass, folder),
         attitude_lag_s=root.number("attitude_lag_s", low=0.0, unit="s"),
         source=source,
+        drag_per_s=_drag(root),
+        tilt_correction_per_s=root.number(
+            "tilt_correction_per_s", low=0.0, unit="1/s", default=0.0
+        ),
+        thrust_lag_s=root.number("thrust_lag_s", low=0.0, unit="s", default=0.0),
+        rotor_radius_m=root.number("rotor_radius_m", low=0.0, unit="m", default=0.0),
+        rotor_height_m=root.number("rotor_height_m", low=0.0, unit="m", default=0.0),
+        thrust_uncertainty=root.number(
+            "thrust_uncertainty", low=0.0, high=0.49, default=0.0
+        ),
     )
+
+
+def _drag(root: TableReader) -> tuple[float, float, float]:
+    """``drag_per_s``: three decelerations per unit velocity >= 0, 1/s (default 0)."""
+    if root.get("drag_per_s") is None:
+        return (0.0, 0.0, 0.0)
+    x, y, z = root.numbers("drag_per_s", 3)
+    if min(x, y, z) < 0:
+        root.fail("drag_per_s", [x, y, z], "three numbers >= 0 1/s")
+    return (x, y, z)
 
 
 def _thrust(t: TableReader, mass: float, folder: Path) -> ThrustSpec:

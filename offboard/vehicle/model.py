@@ -51,6 +51,21 @@ class VehicleModel:
             feed-forward leads the reference by it.
         description: one line.
         source: where the model came from (a file, the vehicle's parameters).
+        drag_per_s: its drag as a deceleration per unit velocity, 1/s,
+            (x, y, z) (rotor drag at hover rotor speed, divided by the mass;
+            `offboard.guidance.vehicle_compensation`); 0: none known.
+        tilt_correction_per_s: how fast its onboard attitude estimator pulls
+            its tilt toward the accelerometer's direction, 1/s (Mahony's
+            twoKp / 2); 0: an attitude estimate that does not lean.
+        thrust_lag_s: how far its total thrust lags the command, s: the
+            motors' time constant (0: not known, the tracking assumes only
+            the loop's delay; `offboard.guidance.gain_design`).
+        rotor_radius_m: its rotors' radius, m, for the ground effect (0: not
+            modelled). rotor_height_m: the rotor plane's height above the
+            ground when landed, m.
+        thrust_uncertainty: how much weaker than its thrust model it may
+            be in flight, a share of the thrust (a thrust-map error, a cell
+            that sags): the flight plans that much below its thrust_max_n.
     """
 
     name: str
@@ -61,6 +76,12 @@ class VehicleModel:
     attitude_lag_s: float
     description: str = ""
     source: str = ""
+    drag_per_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tilt_correction_per_s: float = 0.0
+    thrust_lag_s: float = 0.0
+    rotor_radius_m: float = 0.0
+    rotor_height_m: float = 0.0
+    thrust_uncertainty: float = 0.0
 
     def __post_init__(self) -> None:
         checks = [
@@ -74,6 +95,20 @@ class VehicleModel:
              self.thrust_max_n, f"> thrust_min_n = {self.thrust_min_n} N"),
             (math.isfinite(self.attitude_lag_s) and self.attitude_lag_s >= 0,
              "attitude_lag_s", self.attitude_lag_s, "a lag >= 0 s"),
+            (len(self.drag_per_s) == 3
+             and all(math.isfinite(d) and d >= 0 for d in self.drag_per_s),
+             "drag_per_s", self.drag_per_s, "three numbers >= 0 1/s"),
+            (math.isfinite(self.tilt_correction_per_s)
+             and self.tilt_correction_per_s >= 0, "tilt_correction_per_s",
+             self.tilt_correction_per_s, "a rate >= 0 1/s"),
+            (math.isfinite(self.thrust_lag_s) and self.thrust_lag_s >= 0,
+             "thrust_lag_s", self.thrust_lag_s, "a lag >= 0 s"),
+            (math.isfinite(self.rotor_radius_m) and self.rotor_radius_m >= 0,
+             "rotor_radius_m", self.rotor_radius_m, "a radius >= 0 m"),
+            (math.isfinite(self.rotor_height_m) and self.rotor_height_m >= 0,
+             "rotor_height_m", self.rotor_height_m, "a height >= 0 m"),
+            (0 <= self.thrust_uncertainty < 0.5, "thrust_uncertainty",
+             self.thrust_uncertainty, "a share of the thrust in [0, 0.5)"),
         ]  # fmt: skip
         for ok, key, value, expected in checks:
             if not ok:

@@ -28,11 +28,13 @@ effect             what it adds
                    the estimate, not the truth
 =================  ==========================================================
 
-``sitl --ideal`` (the default for now) turns them all off: the vehicle of
-before this module, exactly. ``sitl --realistic`` turns them all on;
-``--realism firmware,thrust`` turns on only those. The environment variable
-``SITL_REALISM`` (``ideal``, ``realistic`` or a list) sets the default, so a
-test tier can be flown with realism on without changing its command lines.
+By default every effect is on (``sitl --realistic``): the vehicle is as
+real as the notes allow. ``sitl --ideal`` turns them all off: the vehicle
+of before this module, exactly. ``--realism firmware,thrust`` turns on only
+those. The environment variable ``SITL_REALISM`` (``ideal``, ``realistic``
+or a list) sets the default, so a test tier can be flown on the ideal
+vehicle without changing its command lines. (The `Vehicle` class itself
+defaults to ideal: unit tests of one effect turn on only that effect.)
 """
 
 from __future__ import annotations
@@ -119,17 +121,17 @@ def add_realism_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--ideal",
         action="store_true",
-        help="no realism effect: the idealised vehicle (the default)",
+        help="no realism effect: the idealised vehicle",
     )
     g.add_argument(
         "--realistic",
         action="store_true",
-        help=f"every realism effect on ({', '.join(EFFECTS)})",
+        help=f"every realism effect on ({', '.join(EFFECTS)}; the default)",
     )
     g.add_argument(
         "--realism",
         metavar="EFFECT,...",
-        help="only these effects on (default: $SITL_REALISM or ideal)",
+        help="only these effects on (default: $SITL_REALISM, else every one)",
     )
     p.add_argument(
         "--battery-soc",
@@ -141,11 +143,11 @@ def add_realism_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def realism_from_args(a: argparse.Namespace) -> Realism:
-    """The effects asked for by the flags, else by ``SITL_REALISM``, else ideal."""
+    """The effects asked for by the flags, else by ``SITL_REALISM``, else all."""
     if a.ideal:
         return Realism.ideal()
     if a.realistic:
         return Realism.realistic()
     if a.realism is not None:
         return Realism.parse(a.realism)
-    return Realism.parse(os.environ.get(ENV_VARIABLE, "ideal"))
+    return Realism.parse(os.environ.get(ENV_VARIABLE, "all"))

@@ -35,6 +35,7 @@ from offboard.flight.runner import Runner
 from offboard.mission.file import load_mission, resolve_mission
 from offboard.planning import SolverFailed
 from offboard.planning.backends import BACKENDS, REFERENCE
+from offboard.vehicle.file import load_vehicle
 
 NOBODY = "udpin:127.0.0.1:0"
 """A local link no vehicle answers."""
@@ -77,7 +78,12 @@ def test_fly_says_margins_infeasible_before_dialling_the_vehicle(tight):
     assert summary["outcome"] == "margins_infeasible"
     reason = summary["reason"]
     assert "is feasible as written but infeasible with the flight's margins" in reason
-    for margin in ("thrust margin 10 %", "tilt margin 5 deg", "jerk limit 7 m/s^3"):
+    v = load_vehicle(profile)  # 10 % for the feedback + the vehicle's uncertainty
+    share = 0.1 + v.thrust_uncertainty * v.thrust_max_n / (
+        v.thrust_max_n - v.thrust_min_n
+    )
+    thrust = f"thrust margin {100 * share:g} %"
+    for margin in (thrust, "tilt margin 5 deg", "jerk limit 7 m/s^3"):
         assert margin in reason
     assert "the minimum tf under the margins is" in reason and "--stretch" in reason
     assert "Traceback" not in stderr

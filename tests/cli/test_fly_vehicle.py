@@ -48,4 +48,4 @@ def test_an_unknown_vehicle_lists_what_is_known():
     code, _, err, sent = fly("table_4_2", "--vehicle", "cf3")
     assert code == 2 and sent is None
     assert "vehicle = 'cf3': expected a vehicle file or a shipped vehicle: " in err
-    assert "cf1-2014, cf21, or px4" in err
+    assert "cf1-2014, cf21, cf21-ideal, or px4" in err

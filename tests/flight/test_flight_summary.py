@@ -27,9 +27,10 @@ FLY_JSON_KEYS = [
     "rejected",
     "position_source",
     "link",
+    "segment_max_m",
 ]
 """``offboard fly --json``'s keys in their order (the command line's contract;
-``position_source`` and ``link`` came later, appended)."""
+``position_source``, ``link`` and ``segment_max_m`` came later, appended)."""
 LOOP = LoopSummary(
     ticks=1500,
     rate_hz=99.8,
@@ -90,6 +91,7 @@ def test_replan_appears_only_with_replanning_before_rejected():
         "rejected",
         "position_source",
         "link",
+        "segment_max_m",
     ]
     assert doc["replan"] == replan and doc["replan"] is not replan  # a copy
     assert doc["takeover"] is True
@@ -176,3 +178,13 @@ def test_flight_time_is_armed_to_disarmed_else_nan():
     assert s.segments == ("takeoff", "mission") and s.takeover
     assert s.rejected == {"input": {"x": 1}} and s.replan is None
     assert s.to_json()["outcome"] == "completed"
+
+
+def test_each_segment_keeps_its_largest_error_but_the_touchdown():
+    log = FlightLog("m", "cf21")
+    ticks = [("takeoff", 0.02), ("takeoff", 0.01), ("mission", 0.03), ("hold", 0.004),
+             ("land", 0.015), ("land", 0.02), ("touchdown", 0.08)]  # fmt: skip
+    for k, (segment, error) in enumerate(ticks):
+        log.add_tick(0.01 * k, segment, error, 9.81, 0.0)
+    got = log.summary(Outcome.COMPLETED).to_json()["segment_max_m"]
+    assert got == {"takeoff": 0.02, "mission": 0.03, "hold": 0.004, "land": 0.02}

@@ -58,7 +58,7 @@ def test_a_px4_style_vehicle_flies_on_its_own_estimate(tmp_path):
     assert stream["latency_s"] == pytest.approx(0.02, abs=0.015)
     assert stream["measurement_std_m"] == pytest.approx(0.002, rel=0.4)
     assert metadata["vehicle"]["name"] == "cf1-2014"
-    assert metadata["vehicle"]["ff_lead_s"] == 0.25
+    assert metadata["vehicle"]["ff_lead_s"] == 0.27
     assert any("position source: vehicle (LOCAL_POSITION_NED" in x for x in flight.log)
     assert summary["final_error_m"] < 0.05
     assert summary["tracking_rms_m"] < 0.03

@@ -50,12 +50,22 @@ def cf1():
     return load_thrust_map("cf1-2014")
 
 
+def compensated_total_n(u: float) -> float:
+    """The battery-compensated firmware: 4 motors of u / 65535 x 0.12 N (notes §9)."""
+    return 4.0 * 0.12 * u / 65535.0
+
+
 @pytest.fixture(scope="module")
 def cf21():
+    return load_thrust_map("cf21-ideal")
+
+
+@pytest.fixture(scope="module")
+def cf21c():
     return load_thrust_map("cf21")
 
 
-@pytest.fixture(scope="module", params=["cf1-2014", "cf21"])
+@pytest.fixture(scope="module", params=["cf1-2014", "cf21", "cf21-ideal"])
 def shipped(request):
     return load_thrust_map(request.param)
 
@@ -109,7 +119,11 @@ def test_fit_rejects_bad_degree():
 
 @pytest.mark.parametrize(
     ("name", "csv", "degree", "command_min"),
-    [("cf1-2014", "table_3_1.csv", 2, 10001), ("cf21", "forster_cf21.csv", 4, 1000)],
+    [
+        ("cf1-2014", "table_3_1.csv", 2, 10001),
+        ("cf21-ideal", "forster_cf21.csv", 4, 1000),
+        ("cf21", "compensated_cf21.csv", 1, 7001),
+    ],
 )
 def test_shipped_maps_are_the_fits_of_their_data(name, csv, degree, command_min):
     shipped = load_thrust_map(name)
@@ -127,7 +141,7 @@ def test_shipped_maps_are_the_fits_of_their_data(name, csv, degree, command_min)
 
 
 def test_shipped_names():
-    assert thrust_map_names() == ["cf1-2014", "cf21"]
+    assert thrust_map_names() == ["cf1-2014", "cf21", "cf21-ideal"]
     assert load_thrust_map(MAPS / "cf21.toml") == load_thrust_map("cf21")
 
 
@@ -173,6 +187,15 @@ def test_cf21_against_forster(cf21):
         assert abs(forster_total_n(cf21.command_from_force(f)) - f) < 1e-3
     for u in range(10000, 60001, 500):
         assert abs(cf21.force_from_command(u) - forster_total_n(u)) < 1e-3
+
+
+def test_cf21_against_the_compensated_firmware(cf21c):
+    """Linear in the command: 0.4395 N at the 60000 cap (notes §14: 0.440 N)."""
+    for u in range(7500, 60001, 500):
+        assert cf21c.force_from_command(u) == pytest.approx(
+            compensated_total_n(u), abs=1e-9
+        )
+    assert cf21c.force_from_command(60000) == pytest.approx(0.4395, abs=1e-4)
 
 
 def test_hover_commands(cf1, cf21):
@@ -413,7 +436,7 @@ def _shipped_command(text: str) -> list[str]:
 
 
 @pytest.mark.flight
-@pytest.mark.parametrize("name", ["cf1-2014", "cf21"])
+@pytest.mark.parametrize("name", ["cf1-2014", "cf21", "cf21-ideal"])
 def test_tool_writes_the_shipped_map(tmp_path, name):
     """The tool, run as the shipped header says, writes the shipped file.
 

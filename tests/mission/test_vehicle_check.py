@@ -58,7 +58,7 @@ def test_profile_inherits_mass_and_thrust_limits(tmp_path):
         with_vehicle(tmp_path, 'profile = "cf21"\ntilt_max_deg = 40.0')
     )
     v = mission.vehicle
-    assert (v.mass, v.thrust_min, v.thrust_max) == (0.029, 0.052, 0.5568)
+    assert (v.mass, v.thrust_min, v.thrust_max) == (0.029, 0.0549, 0.4395)
     assert v.profile == "cf21" and v.tilt_max == pytest.approx(math.radians(40))
     check_flown_vehicle(v, CF21)
     with pytest.raises(MissionError, match="inherited from profile = 'cf21'"):

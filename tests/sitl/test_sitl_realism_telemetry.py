@@ -43,14 +43,18 @@ def flown(sitl: Sitl, seconds: float) -> list:
 
 
 def test_flags_and_environment(monkeypatch):
-    monkeypatch.delenv(ENV_VARIABLE, raising=False)
-    assert config_from_args(build_parser().parse_args([])).realism == Realism()
+    monkeypatch.delenv(ENV_VARIABLE, raising=False)  # the default: every effect
+    assert config_from_args(build_parser().parse_args([])).realism == (
+        Realism.realistic()
+    )
     a = build_parser().parse_args(["--realistic"])
     assert config_from_args(a).realism == Realism.realistic()
     a = build_parser().parse_args(["--realism", "battery,drag"])
     assert config_from_args(a).realism == Realism(battery=True, drag=True)
-    monkeypatch.setenv(ENV_VARIABLE, "realistic")
-    assert config_from_args(build_parser().parse_args([])).realism.names
+    monkeypatch.setenv(ENV_VARIABLE, "ideal")
+    assert config_from_args(build_parser().parse_args([])).realism == Realism()
+    monkeypatch.setenv(ENV_VARIABLE, "drag")
+    assert config_from_args(build_parser().parse_args([])).realism == Realism(drag=True)
     a = build_parser().parse_args(["--ideal"])
     assert config_from_args(a).realism == Realism()
 

@@ -2,19 +2,28 @@
 
 from sitl.firmware.commander import LegacySetpoint
 from sitl.firmware.thrust_map import hover_command, thrust_function
+from sitl.physics.realism import Realism
 from sitl.profile import Profile, load_profile
 from sitl.vehicle import Vehicle
 
 
-def hovering(profile_or_name: Profile | str, z: float = 5.0) -> tuple[Vehicle, int]:
-    """A vehicle at ``z`` with its motors already at hover thrust, lock released."""
+def hovering(
+    profile_or_name: Profile | str,
+    z: float = 5.0,
+    realism: Realism | None = None,
+    seed: int | None = None,
+) -> tuple[Vehicle, int]:
+    """A vehicle at ``z`` with its motors already at hover thrust, lock released.
+
+    ``realism``: the effects on (None: the ideal vehicle); ``seed``: its noise.
+    """
     profile = (
         load_profile(profile_or_name)
         if isinstance(profile_or_name, str)
         else profile_or_name
     )
     u = round(hover_command(profile))
-    vehicle = Vehicle(profile, (0.0, 0.0, z))
+    vehicle = Vehicle(profile, (0.0, 0.0, z), realism=realism, seed=seed)
     thrust = thrust_function(profile.thrust_map)(u)
     vehicle.set_state((0.0, 0.0, z), motor_thrusts_n=[thrust] * 4)
     vehicle.set_setpoint(LegacySetpoint(0.0, 0.0, 0.0, 0))

@@ -13,7 +13,8 @@ from offboard.vehicle.file import VehicleError, load_vehicle, vehicle_names
 from offboard.vehicle.model import FittedMap
 from offboard.vehicle.thrust_model import LinearThrust
 from sitl.firmware.commander import LegacySetpoint
-from sitl.profile import load_profile
+from sitl.physics.realism import Realism
+from sitl.profile import load_profile, profile_names
 
 GOOD = """
 name = "quad250"
@@ -36,8 +37,12 @@ def write(tmp_path: Path, text: str, name: str = "v.toml") -> Path:
 
 
 def test_every_profile_is_a_vehicle():
-    """``--profile X`` means ``--vehicle X``: each thrust map has its vehicle."""
+    """``--profile X`` means ``--vehicle X``: each thrust map has its vehicle.
+
+    ``X-ideal`` is the emulator's ``sitl --ideal`` vehicle of profile ``X``.
+    """
     assert set(thrust_map_names()) <= set(vehicle_names())
+    assert set(profile_names()) <= set(vehicle_names())
     for name in vehicle_names():
         v = load_vehicle(name)
         assert v.name == name
@@ -45,13 +50,19 @@ def test_every_profile_is_a_vehicle():
         m = load_thrust_map(v.thrust.path)  # the map covers the thrust range
         assert m.force_min_n == pytest.approx(v.thrust_min_n, rel=0.01)
         assert m.force_max_n == pytest.approx(v.thrust_max_n, rel=0.01)
-        profile = load_profile(name)  # the emulated vehicle's own mass
+        profile = load_profile(name.removesuffix("-ideal"))  # its own mass
         assert v.mass_kg == profile.airframe.mass_kg
 
 
 def t63_roll_step_s(name: str) -> float:
-    """Time to 63 % of a 10 deg roll step at hover in the emulator, s."""
-    vehicle, u = hovering(name)
+    """Time to 63 % of a 10 deg roll step at hover in the emulator, s.
+
+    With the firmware's own semantics (the emulator's default; ``-ideal``
+    vehicles without them).
+    """
+    profile = name.removesuffix("-ideal")
+    firmware = Realism(firmware=not name.endswith("-ideal"))
+    vehicle, u = hovering(profile, realism=firmware)
     step = LegacySetpoint(10.0, 0.0, 0.0, u)
     for k in range(600):
         if k % 10 == 0:
@@ -62,16 +73,37 @@ def t63_roll_step_s(name: str) -> float:
     raise AssertionError("the step did not reach 63 % in 0.6 s")
 
 
-@pytest.mark.parametrize("name", ["cf1-2014", "cf21"])
+@pytest.mark.parametrize("name", ["cf1-2014", "cf21", "cf21-ideal"])
 def test_the_shipped_attitude_lag_is_the_emulators_63_percent_time(name):
-    """cf1-2014 0.259 s (0.25 s kept: the lead its flights were tuned with)."""
+    """cf1-2014 0.271 s (the 2014 angle loop's time step; 0.259 s without)."""
     assert load_vehicle(name).attitude_lag_s == pytest.approx(
-        t63_roll_step_s(name), rel=0.04
+        t63_roll_step_s(name), rel=0.02
     )
 
 
-def test_the_cf1_2014_lead_is_unchanged():
-    assert load_vehicle("cf1-2014").attitude_lag_s == 0.25
+@pytest.mark.parametrize("name", ["cf1-2014", "cf21"])
+def test_drag_lean_and_motor_lag_are_the_emulated_vehicles(name):
+    """Each number of the vehicle file against the profile the emulator flies.
+
+    Drag: Förster's ``K (4 w_hover) / m`` with ``w_hover`` from ``kf w^2 =
+    m g / 4``; lean: the Mahony filter's ``twoKp / 2``; thrust lag: the
+    motors' time constant.
+    """
+    v, p = load_vehicle(name), load_profile(name)
+    aero = p.realism.aero
+    w_hover = math.sqrt(v.weight_n / 4 / aero.thrust_coefficient_n_s2)
+    drag = np.array(aero.rotor_drag_kg_per_rad) * 4 * w_hover / v.mass_kg
+    assert v.drag_per_s == pytest.approx(tuple(drag), abs=1e-3)
+    assert v.tilt_correction_per_s == pytest.approx(p.realism.estimator.two_kp / 2)
+    assert v.thrust_lag_s == p.motor_time_constant_s
+    assert (v.rotor_radius_m, v.rotor_height_m) == (
+        aero.rotor_radius_m,
+        aero.rotor_height_m,
+    )
+    ideal = load_vehicle(f"{name}-ideal") if name == "cf21" else None
+    if ideal is not None:  # the ideal emulator: no drag, an exact attitude
+        assert ideal.drag_per_s == (0, 0, 0) and ideal.tilt_correction_per_s == 0
+        assert ideal.rotor_radius_m == 0
 
 
 def test_any_airframe_with_a_linear_thrust_model(tmp_path):

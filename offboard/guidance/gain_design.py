@@ -1,0 +1,142 @@
+"""Tracking gains derived from the vehicle's lags, not tuned per airframe.
+
+Each world axis of the tracking loop is a double integrator (commanded
+specific force to position) behind the vehicle's own response: the thrust
+direction follows the attitude loop (horizontally), the thrust magnitude
+follows the motors (vertically). Modelled as a first-order lag ``tau``
+and a pure delay ``T`` (link, motion capture, half a setpoint period), the
+loop with the controller ``C(s) = kp + kd s + ki / s`` is
+
+    L(s) = C(s) e^(-s T) / ((tau s + 1) s^2).
+
+The gains are the fastest of one family that keeps a phase margin of
+`PHASE_MARGIN_DEG` on that loop: ``kp = w^2``, ``kd = 2 w`` (a critically
+damped double integrator at ``w`` rad/s) and ``ki = INTEGRAL_RATIO w^3``
+(the integral's zero a decade below ``w``'s corner, so it costs a few
+degrees). `design_axis` searches ``w`` by bisection on the margin,
+computed on a frequency grid (`phase_margin_deg`).
+
+Horizontally the feedback is led by the attitude lag
+(`offboard.guidance.tracking.LeadFilter`), which leaves
+``LEAD_RATIO * attitude_lag_s``; vertically the motors' lag
+(`offboard.vehicle.model.VehicleModel.thrust_lag_s`) is used as it is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from offboard.guidance.tracking import LEAD_RATIO, TrackingGains
+from offboard.vehicle.model import VehicleModel
+
+PHASE_MARGIN_DEG = 30.0
+"""The phase margin every axis keeps on the model, deg. The model is
+conservative: a first-order lag with the loop's 63 % time lags more at the
+crossover than the emulated attitude loops (second order, 6 % overshoot) and
+the lead filter leave, and its delay is an upper figure. Flown in the
+emulator with every realism effect (table_4_2, 5 % thrust-map error, 1 mm /
+10 ms mocap), 45 deg gave 3.0 / 2.1 cm RMS (cf1-2014 / cf21), 35 deg 2.1 /
+1.2, 30 deg 1.8 / 1.0, 25 deg no better than 30."""
+INTEGRAL_RATIO = 0.1
+"""``ki = INTEGRAL_RATIO w^3``: the integral's zero at a tenth of ``w``."""
+DELAY_S = 0.03
+"""The loop's pure delay, s: half a 100 Hz setpoint period, a few ms of link
+and about 10 ms of motion capture (the lab's, crazyflie.md §14.6) with margin."""
+INTEGRAL_LIMIT_G = 0.2
+"""The integral's reach, as a share of gravity (a 20 % thrust-map error)."""
+_W = np.logspace(-2, 3, 4000)
+"""The frequencies the margin is computed on, rad/s."""
+
+
+@dataclass(frozen=True)
+class AxisDesign:
+    """The gains of one axis and the margin they keep.
+
+    Attributes:
+        omega: the design frequency ``w``, rad/s.
+        kp: 1/s^2. kd: 1/s. ki: 1/s^3.
+        phase_margin_deg: the margin on the modelled loop, deg.
+        crossover: where ``|L| = 1``, rad/s.
+    """
+
+    omega: float
+    kp: float
+    kd: float
+    ki: float
+    phase_margin_deg: float
+    crossover: float
+
+
+def loop_response(
+    kp: float, kd: float, ki: float, lag_s: float, delay_s: float, w: np.ndarray
+) -> np.ndarray:
+    """``L(jw)`` of one axis (module docstring), complex, shape of ``w``."""
+    s = 1j * w
+    return (kp + kd * s + ki / s) * np.exp(-s * delay_s) / ((lag_s * s + 1) * s**2)
+
+
+def phase_margin_deg(
+    kp: float, kd: float, ki: float, lag_s: float, delay_s: float
+) -> tuple[float, float]:
+    """The phase margin (deg) and the crossover (rad/s) of one axis's loop.
+
+    The crossover is the highest frequency where ``|L|`` falls through 1;
+    the margin is 180 deg plus the phase there, summed term by term (no
+    unwrapping): ``atan2(kd w - ki / w, kp) - w T - atan(w tau) - 180 deg``.
+    """
+    L = loop_response(kp, kd, ki, lag_s, delay_s, _W)
+    above = np.abs(L) >= 1.0
+    k = int(np.flatnonzero(above)[-1]) if above.any() else 0
+    w = float(_W[k])
+    margin = math.atan2(kd * w - ki / w, kp) - w * delay_s - math.atan(w * lag_s)
+    return math.degrees(margin), w
+
+
+def _family(w: float) -> tuple[float, float, float]:
+    return w * w, 2.0 * w, INTEGRAL_RATIO * w**3
+
+
+def design_axis(lag_s: float, delay_s: float = DELAY_S) -> AxisDesign:
+    """The fastest gains of the family that keep `PHASE_MARGIN_DEG`.
+
+    Args:
+        lag_s: the first-order lag the axis sees, s (>= 0).
+        delay_s: the loop's delay, s (>= 0; ``lag_s + delay_s > 0``).
+
+    Raises:
+        ValueError: a negative lag or delay, or neither positive.
+    """
+    if not (lag_s >= 0 and delay_s >= 0 and lag_s + delay_s > 0):
+        raise ValueError(
+            f"lag_s = {lag_s!r}, delay_s = {delay_s!r}: expected >= 0, not both 0"
+        )
+    lo, hi = 0.05, 200.0  # the margin falls as w rises: bisect on it
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if phase_margin_deg(*_family(mid), lag_s, delay_s)[0] >= PHASE_MARGIN_DEG:
+            lo = mid
+        else:
+            hi = mid
+    kp, kd, ki = _family(lo)
+    pm, wc = phase_margin_deg(kp, kd, ki, lag_s, delay_s)
+    return AxisDesign(lo, kp, kd, ki, pm, wc)
+
+
+def vehicle_gains(vehicle: VehicleModel, delay_s: float = DELAY_S) -> TrackingGains:
+    """Tracking gains for ``vehicle``, the integral on every axis.
+
+    Horizontally from its attitude lag, vertically from its motors' lag,
+    each as the lead filter leaves it (``LEAD_RATIO`` of the lag).
+    """
+    h = design_axis(LEAD_RATIO * vehicle.attitude_lag_s, delay_s)
+    z = design_axis(LEAD_RATIO * vehicle.thrust_lag_s, delay_s)
+    return TrackingGains(
+        kp=np.array([h.kp, h.kp, z.kp]),
+        kd=np.array([h.kd, h.kd, z.kd]),
+        ki=np.array([h.ki, h.ki, z.ki]),
+        integral_axes="all",
+        integral_limit=INTEGRAL_LIMIT_G * 9.81,
+    )
