@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from offboard.flight.position_source import PositionSource
+from offboard.flight_plan.stretch import Margins
 from offboard.guidance.attitude import YawMode
 from offboard.replanning.replanner import ReplanSettings
+from offboard.vehicle.model import VehicleModel
 
 
 @dataclass(frozen=True)
@@ -51,3 +54,18 @@ class FlyConfig:
     target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.replanning.target)
     target_link: str = "udpin:0.0.0.0:14560"  # where FOLLOW_TARGET arrives
     target_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, world
+
+    def margins(self, vehicle: VehicleModel | None) -> Margins:
+        """The flight's thrust, tilt and jerk margins on ``vehicle``.
+
+        The thrust margin keeps ``thrust_margin`` of the range back for the
+        feedback, plus the vehicle's thrust uncertainty
+        (`VehicleModel.thrust_uncertainty`: a vehicle that much weaker than
+        its model still has that feedback margin at the top). None: the
+        vehicle is not known yet (px4 before it is heard), no uncertainty.
+        """
+        thrust = self.thrust_margin
+        if vehicle is not None:
+            span = vehicle.thrust_max_n - vehicle.thrust_min_n
+            thrust += vehicle.thrust_uncertainty * vehicle.thrust_max_n / span
+        return Margins(thrust, math.radians(self.tilt_margin_deg), self.jerk_max)

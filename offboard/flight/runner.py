@@ -45,7 +45,6 @@ once the vehicle is heard, a listening link talks to its address only.
 from __future__ import annotations
 
 import gc
-import math
 import threading
 from collections.abc import Callable
 
@@ -79,7 +78,7 @@ from offboard.flight_plan.stretch import (
     plan_with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
-from offboard.guidance.gain_design import vehicle_gains
+from offboard.guidance.gain_design import loop_delay_s, vehicle_gains
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.vehicle_compensation import (
     lead_lags,
@@ -328,6 +327,10 @@ class Runner:
         mission_plan = self.plan_mission()
         started, limit = self.session.now(), self.config.preflight_timeout_s
         choice = choose_source(self.session, limit)
+        if self.vehicle_model is not None:  # the loop's delay is known now
+            s = choice.stats
+            delay = loop_delay_s(s.latency_s, 1.0 / s.rate_hz)
+            self.guidance.set_gains(vehicle_gains(self.vehicle_model, delay))
         self.log.position_source = choice.source.value
         self._source_info = choice.to_json()
         self.progress(choice.describe())
@@ -448,23 +451,8 @@ class Runner:
         return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: planner trouble: {exc}")
 
     def _margins(self) -> Margins:
-        """The flight's thrust, tilt and jerk margins (`FlyConfig`).
-
-        The thrust margin keeps ``thrust_margin`` of the range back for the
-        feedback, plus the vehicle's thrust uncertainty
-        (`VehicleModel.thrust_uncertainty`: a vehicle that much weaker than
-        its model still has that feedback margin at the top).
-        """
-        c = self.config
-        thrust = c.thrust_margin
-        v = self.vehicle_model
-        if v is not None:
-            thrust += (
-                v.thrust_uncertainty
-                * v.thrust_max_n
-                / (v.thrust_max_n - v.thrust_min_n)
-            )
-        return Margins(thrust, math.radians(c.tilt_margin_deg), c.jerk_max)
+        """The flight's thrust, tilt and jerk margins (`FlyConfig.margins`)."""
+        return self.config.margins(self.vehicle_model)
 
     def _with_margins(self) -> Mission:
         """The mission as flown: the flight's thrust, tilt and jerk margins."""

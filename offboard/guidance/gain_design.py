@@ -45,6 +45,11 @@ INTEGRAL_RATIO = 0.1
 DELAY_S = 0.03
 """The loop's pure delay, s: half a 100 Hz setpoint period, a few ms of link
 and about 10 ms of motion capture (the lab's, crazyflie.md §14.6) with margin."""
+LAB_LATENCY_S = 0.02
+"""A position fix this late on arrival (mocap processing and the link, one
+way) is what `DELAY_S` covers ..."""
+LAB_INTERVAL_S = 0.01
+"""... at this interval between fixes (100 Hz)."""
 INTEGRAL_LIMIT_G = 0.2
 """The integral's reach, as a share of gravity (a 20 % thrust-map error)."""
 _W = np.logspace(-2, 3, 4000)
@@ -123,6 +128,23 @@ def design_axis(lag_s: float, delay_s: float = DELAY_S) -> AxisDesign:
     kp, kd, ki = _family(lo)
     pm, wc = phase_margin_deg(kp, kd, ki, lag_s, delay_s)
     return AxisDesign(lo, kp, kd, ki, pm, wc)
+
+
+def loop_delay_s(latency_s: float, interval_s: float) -> float:
+    """The loop's delay for a position source measured in flight conditions, s.
+
+    `DELAY_S`, plus twice what the fixes arrive later than `LAB_LATENCY_S`
+    (the setpoints cross the same link the other way) and half of what they
+    come further apart than `LAB_INTERVAL_S`: a slow or laggy link gets
+    softer gains rather than a loop without margin (a 20 ms link each way
+    with 20 % loss diverged on the lab's gains).
+
+    Args:
+        latency_s: median fix latency, arrival minus stamp, s (>= 0).
+        interval_s: median interval between fixes, s (> 0).
+    """
+    extra = 2.0 * max(latency_s - LAB_LATENCY_S, 0.0)
+    return DELAY_S + extra + 0.5 * max(interval_s - LAB_INTERVAL_S, 0.0)
 
 
 def vehicle_gains(vehicle: VehicleModel, delay_s: float = DELAY_S) -> TrackingGains:

@@ -155,6 +155,16 @@ class Guidance:
             saturated=cmd.saturated,
         )
 
+    def set_gains(self, gains: TrackingGains) -> None:
+        """Fly with ``gains`` from now on; the tracker starts over.
+
+        Before the flight: the loop's delay is known once the position
+        source is measured (`offboard.guidance.gain_design.loop_delay_s`).
+        """
+        self.tracker = TrackingController(
+            gains, self.tracker.envelope, self.tracker.lag_s
+        )
+
     def spool_up(self, t: float, rate_m_s3: float) -> None:
         """On the ground before lift-off: raise the thrust efficiency (z integral).
 

@@ -283,6 +283,8 @@ class TrackingController:
         self._integral = np.zeros(3)
         self._t_prev: float | None = None
         self._lead = LeadFilter(lag_s)
+        self.lag_s = np.array(lag_s, dtype=float)
+        """The lags the feedback is led by, s, world x, y, z."""
 
     @property
     def gains(self) -> TrackingGains:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import math
 
 import pytest
 import thesis_like
@@ -21,12 +20,18 @@ from ports import free_udp_port
 
 from offboard.cli.main import main
 from offboard.demo.sitl_process import running_sitl
+from offboard.flight.config import FlyConfig
 from offboard.flight_plan.stretch import Margins, MarginsInfeasible, plan_with_margins
 from offboard.mission.file import load_mission
 from offboard.planning import InfeasibleMission, plan
+from offboard.vehicle.file import load_vehicle
 
 pytestmark = pytest.mark.timeout(120)
-FLIGHT = Margins(0.1, math.radians(5.0), 7.0)  # FlyConfig's margins
+
+
+def flight_margins(profile: str) -> Margins:
+    """FlyConfig's margins on the profile's vehicle."""
+    return FlyConfig(mission="").margins(load_vehicle(profile))
 
 
 def first_tight(profile: str, folder):
@@ -34,7 +39,7 @@ def first_tight(profile: str, folder):
         path = thesis_like.thesis_like_mission(seed, profile, folder)
         m = load_mission(path)
         try:
-            plan(FLIGHT.apply(m), diagnose=False)
+            plan(flight_margins(profile).apply(m), diagnose=False)
         except InfeasibleMission:
             return path, m
     raise AssertionError(f"no margins-infeasible mission for {profile}")
@@ -45,8 +50,8 @@ def first_tight(profile: str, folder):
 def test_a_stretched_random_mission_completes(profile, tmp_path):
     path, m = first_tight(profile, tmp_path)
     with pytest.raises(MarginsInfeasible) as refused:
-        plan_with_margins(m, FLIGHT)
-    tf = plan_with_margins(m, FLIGHT, stretch=True).plan.tf
+        plan_with_margins(m, flight_margins(profile))
+    tf = plan_with_margins(m, flight_margins(profile), stretch=True).plan.tf
     assert tf > m.tf
     port = free_udp_port()
     start = m.start_position

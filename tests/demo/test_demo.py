@@ -17,8 +17,8 @@ from offboard.demo import run_demo
 from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.config import FlyConfig
 from offboard.flight.link import LinkKind
-from offboard.flight_plan import with_margins
 from offboard.recording import read_recording, verify_recording
+from offboard.vehicle.file import load_vehicle
 from protocol.crtp.packet_log import read_packet_log
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(180)]
@@ -37,8 +37,8 @@ def test_demo_end_to_end(tmp_path):
     rec = read_recording(tmp_path / "flight.rrd")
     mission = offboard.load_mission("table_4_2")
     c = FlyConfig(mission="table_4_2")  # the demo flies the runner's defaults
-    margins = (c.thrust_margin, np.radians(c.tilt_margin_deg), c.jerk_max)
-    flown_plan = offboard.plan(with_margins(mission, *margins))
+    margins = c.margins(load_vehicle(c.profile))  # on the demo's vehicle
+    flown_plan = offboard.plan(margins.apply(mission))
     mission_seg = next(s for s in rec.segments if s.name == "mission")
     in_mission = (rec.planned_t >= mission_seg.start_s - 1e-9) & (
         rec.planned_t <= mission_seg.end_s + 1e-9

@@ -82,8 +82,10 @@ def test_a_px4_vehicle_flies_on_its_hover_thrust_parameter():
     assert model is not None and model.thrust.hover_fraction == pytest.approx(
         0.748, abs=5e-4
     )  # the SITL's hover command over 60000, as served
-    assert any("vehicle px4: a PX4 vehicle: MPC_THR_HOVER = 0.748" in line
-               for line in flight.log)  # fmt: skip
+    said = (
+        f"vehicle px4: a PX4 vehicle: MPC_THR_HOVER = {model.thrust.hover_fraction:.4g}"
+    )
+    assert any(said in line for line in flight.log)
     assert summary["final_error_m"] < 0.05
     assert summary["tracking_rms_m"] < 0.05
     assert summary["tracking_max_m"] < 0.1
