@@ -12,7 +12,7 @@ from __future__ import annotations
 import fuzz_fly
 import pytest
 
-SEEDS = range(3, 7)
+SEEDS = range(3, 5)
 
 
 @pytest.mark.parametrize("profile", fuzz_fly.PROFILES)

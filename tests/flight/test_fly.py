@@ -30,6 +30,8 @@ def test_thesis_missions_fly_from_the_ground_and_back(mission):
     assert summary["segments"] == ["takeoff", "mission", "hold", "land", "touchdown"]
     assert summary["final_error_m"] < 0.05
     assert summary["tracking_rms_m"] < 0.03  # the bench: 1.5-1.9 cm with impairments
+    worst = summary["segment_max_m"]  # the take-off starts at lift-off, no overshoot
+    assert worst["takeoff"] < 0.05 and worst["land"] < 0.05, worst
     assert summary["tracking_max_m"] < 0.06
     assert abs(summary["fuel_used"] / summary["fuel_planned"] - 1) < 0.1
     assert summary["loop"]["rate_hz"] == pytest.approx(100, rel=0.05)

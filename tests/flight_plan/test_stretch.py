@@ -61,6 +61,7 @@ def oracle_feasible(m) -> bool:
     return status == "optimal"
 
 
+@pytest.mark.flight  # the CVXPY oracle's solves: 2.2 s, the flight tier
 def test_tf_min_under_the_margins_matches_the_oracle(tight):
     """Margined: infeasible at tf and just below tf_min, feasible at tf_min."""
     flown = FLIGHT.apply(tight)

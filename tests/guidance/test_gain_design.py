@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from offboard.guidance.gain_design import (
+    DELAY_S,
     INTEGRAL_RATIO,
     PHASE_MARGIN_DEG,
     design_axis,
+    loop_delay_s,
     loop_response,
     vehicle_gains,
 )
@@ -93,3 +95,17 @@ def test_a_lag_and_delay_of_zero_is_refused():
         design_axis(0.0, 0.0)
     with pytest.raises(ValueError, match="expected >= 0"):
         design_axis(-0.1)
+
+
+def test_a_laggy_or_slow_source_lengthens_the_delay_and_softens_the_gains():
+    assert loop_delay_s(0.01, 0.01) == DELAY_S  # a lab: what DELAY_S covers
+    assert loop_delay_s(0.035, 0.01) == pytest.approx(DELAY_S + 0.03)  # both ways
+    assert loop_delay_s(0.01, 0.02) == pytest.approx(DELAY_S + 0.005)  # 50 Hz
+    lab, laggy = (
+        design_axis(0.081, DELAY_S),
+        design_axis(0.081, loop_delay_s(0.035, 0.01)),
+    )
+    assert laggy.kp < 0.7 * lab.kp
+    assert margin_at(laggy, 0.081, loop_delay_s(0.035, 0.01))[1] == pytest.approx(
+        PHASE_MARGIN_DEG, abs=0.5
+    )

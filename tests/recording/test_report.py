@@ -14,7 +14,9 @@ from offboard.mission.file import resolve_mission
 from offboard.recording import FlightRecorder
 from offboard.recording.report import FIGURES, main_report, render_report
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = [pytest.mark.timeout(120), pytest.mark.flight]
+"""The flight tier: rendering every figure of two flights takes 7 s, too long
+for the unit tier's minute (no process is started)."""
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 T0 = 50.0
