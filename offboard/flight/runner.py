@@ -108,8 +108,10 @@ SPOOL_RATE_M_S3 = 2.0
 """... while the thrust efficiency rises at this rate, m/s^2 per s (20 % of
 gravity in a second)."""
 LANDING_LEAD_S = 0.5
-"""A Ctrl-C landing starts this far ahead on the plan, vehicle s (its planning,
-tens of ms of wall time, done by then even at 10x)."""
+"""A Ctrl-C landing starts this far ahead on the plan, vehicle s, ..."""
+LANDING_WALL_S = 0.3
+"""... or this much wall time ahead, if longer (an accelerated vehicle clock,
+a loaded machine: its planning takes tens of ms of wall time)."""
 """What else ``--vehicle`` takes, for the message of an unknown one."""
 PROGRESS_S = 0.5
 """Flight-time interval of the progress lines, s."""
@@ -634,7 +636,8 @@ class Runner:
         worker = self._landing_worker
         if not worker.started:
             assert self.flight is not None
-            ft = t - self._flight_t0 + LANDING_LEAD_S  # where the plan will be
+            lead = max(LANDING_LEAD_S, LANDING_WALL_S * self.state.clock.rate)
+            ft = t - self._flight_t0 + lead  # where the plan will be
             ahead = self.flight.reference(ft)
             self.progress("interrupted: landing")
             worker.start(ahead.position, ahead.velocity, ft)

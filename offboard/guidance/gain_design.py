@@ -51,7 +51,10 @@ way) is what `DELAY_S` covers ..."""
 LAB_INTERVAL_S = 0.01
 """... at this interval between fixes (100 Hz)."""
 INTEGRAL_LIMIT_G = 0.2
-"""The integral's reach, as a share of gravity (a 20 % thrust-map error)."""
+"""The integral's least reach, as a share of gravity (a 20 % thrust-map
+error); a vehicle with a thrust uncertainty u gets ``0.1 + 2 u`` if that is
+more (cf1-2014, u = 0.1: 0.3 g, an uncompensated cell down to 3.6 V under
+load with a 5 % map error needs 23 %)."""
 _W = np.logspace(-2, 3, 4000)
 """The frequencies the margin is computed on, rad/s."""
 
@@ -160,5 +163,6 @@ def vehicle_gains(vehicle: VehicleModel, delay_s: float = DELAY_S) -> TrackingGa
         kd=np.array([h.kd, h.kd, z.kd]),
         ki=np.array([h.ki, h.ki, z.ki]),
         integral_axes="all",
-        integral_limit=INTEGRAL_LIMIT_G * 9.81,
+        integral_limit=max(INTEGRAL_LIMIT_G, 0.1 + 2 * vehicle.thrust_uncertainty)
+        * 9.81,
     )

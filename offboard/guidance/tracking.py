@@ -296,6 +296,11 @@ class TrackingController:
         """The vehicle's bounds on ``U``."""
         return self._envelope
 
+    @property
+    def integral(self) -> FloatArray:
+        """The integral term's contribution ``Ki e_i`` now, world, m/s^2, (3,)."""
+        return self._integral.copy()
+
     def reset(self) -> None:
         """Forget the integral and the previous time (the next update is a first)."""
         self._integral = np.zeros(3)

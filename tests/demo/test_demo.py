@@ -97,14 +97,14 @@ def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
     try:
         time.sleep(6.0)  # about 12 s of vehicle time: into the mission
         os.kill(fly.pid, sig)
-        fly.wait(timeout=60)
+        out, err = fly.communicate(timeout=60)
     finally:
         stop_sitl(fly)
         stop_sitl(sitl)
     rec = read_recording(tmp_path / "f.rrd")
     assert len(rec.flown_t) > 100 and len(rec.planned_t) > 20
     if sig == signal.SIGTERM:
-        assert fly.returncode == 130  # interrupted, after landing
+        assert fly.returncode == 130, (out, err[-2000:])  # interrupted, landed
         assert verify_recording(tmp_path / "f.rrd")[0]
         assert rec.outcome is not None and rec.outcome["outcome"] == "interrupted"
     else:
