@@ -36,7 +36,10 @@ TOUCHDOWN_SPEED = 0.25
 TAKEOFF_STEPS = 40
 """ZOH intervals of a take-off or landing plan."""
 BOX_MARGIN = 0.005
-"""The transfer's box reaches this far beyond its two ends, m."""
+"""The transfer's box reaches this far beyond its two ends, m ..."""
+BRAKE_M_S2 = 2.5
+"""... and beyond where a moving vehicle stops braking at this, m/s^2 (a
+quarter of gravity)."""
 DEFAULT_SETTINGS = PlannerSettings()
 
 
@@ -75,8 +78,13 @@ def _box(
     """
     lo, hi = room[0].copy(), room[1].copy()
     axes = slice(0, 3) if not np.any(v0) else slice(2, 3)
-    lo[axes] = np.maximum(np.minimum(p0, p1)[axes] - BOX_MARGIN, lo[axes])
-    hi[axes] = np.minimum(np.maximum(p0, p1)[axes] + BOX_MARGIN, hi[axes])
+    stop = p0 + v0 * np.abs(v0) / (2.0 * BRAKE_M_S2)  # where a gentle braking ends
+    lo[axes] = np.maximum(
+        np.minimum.reduce([p0, p1, stop])[axes] - BOX_MARGIN, lo[axes]
+    )
+    hi[axes] = np.minimum(
+        np.maximum.reduce([p0, p1, stop])[axes] + BOX_MARGIN, hi[axes]
+    )
     return lo, hi
 
 

@@ -48,3 +48,14 @@ def test_a_landing_begun_while_moving_brakes_then_comes_back_without_climbing():
     assert p.tf < 10.0
     travel = p.position[:, 0].max()
     assert 0.05 < travel < 1.0  # it had to brake: past the start, not to a wall
+
+
+@pytest.mark.parametrize("vz", [0.6, -0.6])
+def test_a_landing_begun_while_climbing_or_sinking_brakes_within_its_box(vz):
+    """Up to where a braking at a quarter g stops, not to the ceiling; in seconds."""
+    start, v = np.array([0.0, 0.0, 1.5]), np.array([0.8, 0.3, vz])
+    flare = np.array([0.0, 0.0, 0.08])
+    p = transfer_plan(MISSION, "landing", start, v, flare, ZERO, DEFAULT_SETTINGS)
+    stop_z = start[2] + max(vz, 0.0) ** 2 / (2 * 2.5)
+    assert p.position[:, 2].max() <= stop_z + BOX_MARGIN + 1e-6
+    assert p.tf < 10.0  # a box ending at the climbing vehicle's height: 40 s
