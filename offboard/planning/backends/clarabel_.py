@@ -40,13 +40,14 @@ class ClarabelSettings:
     and ``tools/bench_planner.py``). ``tol`` is the feasibility tolerance
     (residuals), ``tol_gap`` the duality gap's (absolute and relative): a
     gap of 1e-7 takes one iteration fewer than 1e-8 (486 against 522 over
-    38 shipped and generated missions) and moves the fuel by at most
-    2e-8 relative, the lossless gap to at most 1e-7 m/s^2, well inside the
-    1e-6 the planner is checked to against CVXPY.
+    38 shipped and generated missions) and moved the fuel by at most 2e-8
+    relative, but a random mission of the CVXPY cross-check came out with
+    a lossless gap of 1.09e-6 at 1e-7, over the 1e-6 the planner is checked
+    to: 1e-8.
     """
 
     tol: float = 1e-8
-    tol_gap: float = 1e-7
+    tol_gap: float = 1e-8
     max_iter: int = 100
     iterative_refinement: bool = False
     time_limit_s: float = float("inf")
