@@ -19,7 +19,8 @@ import re
 import select
 import socket
 import time
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, field
 from types import MappingProxyType, TracebackType
 from typing import Literal, Self
 
@@ -33,6 +34,7 @@ _URL_FORM = "udpin:HOST:PORT or udpout:HOST:PORT (e.g. udpin:0.0.0.0:14540)"
 _MAX_DATAGRAM = 65_535  # [bytes]
 _MAX_DRAIN = 1024  # datagrams read per recv() call at most
 _MAX_PENDING_TIMESYNC = 64
+_RECENT_RTT = 32  # round trips kept for `UdpLink.recent_rtt_s`
 
 Address = tuple[str, int]
 PeerId = tuple[int, int]
@@ -185,6 +187,9 @@ class _Counters:
     rtt_samples: int = 0
     rtt_sum_s: float = 0.0
     rtt_max_s: float = 0.0
+    rtt_recent_s: deque[float] = field(
+        default_factory=lambda: deque(maxlen=_RECENT_RTT)
+    )
 
 
 class UdpLink:
@@ -438,6 +443,11 @@ class UdpLink:
         self._counters.rtt_samples += 1
         self._counters.rtt_sum_s += rtt_s
         self._counters.rtt_max_s = max(self._counters.rtt_max_s, rtt_s)
+        self._counters.rtt_recent_s.append(rtt_s)
+
+    def recent_rtt_s(self) -> tuple[float, ...]:
+        """The latest TIMESYNC round trips (at most 32), oldest first, wall s."""
+        return tuple(self._counters.rtt_recent_s)
 
 
 def _resolve(url: UdpUrl) -> Address:

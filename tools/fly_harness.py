@@ -19,8 +19,10 @@ from offboard.demo.sitl_process import DEMO_PROFILE, start_sitl, stop_sitl
 from offboard.flight.config import FlyConfig
 from offboard.flight.runner import Runner
 
-SPEED = 3.0
-"""Vehicle time runs this many times faster than wall time in these tests."""
+SPEED = 2.5
+"""Vehicle time runs this many times faster than wall time in these tests
+(at 3, a 4 ms stall of a loaded 2-core machine cost a tick: the loop ran at
+94 Hz and the tightest tracking bounds failed now and then)."""
 
 
 @dataclass

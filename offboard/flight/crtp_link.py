@@ -281,6 +281,10 @@ class CrtpLink:
         if self._writer is not None:
             self._writer.flush_if_due()
 
+    def round_trip_s(self) -> float | None:
+        """None: the radio link's round trip is not measured (the lab's is assumed)."""
+        return None
+
     def control_lost(self) -> str | None:
         """None: the legacy commander has no mode to leave."""
         return None

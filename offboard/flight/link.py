@@ -8,6 +8,8 @@ The session's tick loop (`offboard.flight.session`) and the runner's phases
 - ``receive(timeout_s)``: take what arrived into ``state``;
 - ``send_setpoint(t, sp)``: one guidance `Setpoint` at vehicle time ``t``;
 - ``heartbeat(t)``: what the link does once a tick besides the setpoint;
+- ``round_trip_s()``: the link's round trip in vehicle s as measured
+  (MAVLink TIMESYNC), or None;
 - ``control_lost()`` / ``link_lost()``: why the vehicle no longer flies the
   setpoints (OFFBOARD left) or the link is gone (cflib's connection lost),
   or None;
@@ -65,6 +67,10 @@ class Link(Protocol):
 
     def heartbeat(self, t: float) -> None:
         """Once a tick at vehicle time ``t`` (s), after the setpoint."""
+        ...
+
+    def round_trip_s(self) -> float | None:
+        """The link's measured round trip in vehicle s, or None if unmeasured."""
         ...
 
     def control_lost(self) -> str | None:

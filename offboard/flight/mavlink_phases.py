@@ -3,7 +3,9 @@
 - connect: the companion computer's heartbeat every second (a ``udpout``
   link must speak first) until the vehicle is heard and its clock synced,
   within ``connect_timeout_s`` wall s (NO_VEHICLE); then the link listens
-  to the vehicle's address only;
+  to the vehicle's address only, and its round trip is measured (TIMESYNC,
+  up to `ROUND_TRIP_WAIT_S`; a vehicle that does not answer flies on the
+  lab's figure, `offboard.guidance.gain_design.loop_delay_s`);
 - start: idle setpoints for ``prestream_s``, OFFBOARD requested (retried
   every `RETRY_S`, OFFBOARD_REJECTED), armed (ARM_REJECTED);
 - finish: disarmed (DISARM_FAILED);
@@ -28,6 +30,8 @@ from protocol.enums import MavCmd
 
 HEARTBEAT_WHILE_CONNECTING_S = 1.0
 """Wall s between two heartbeats while the vehicle is not heard yet."""
+ROUND_TRIP_WAIT_S = 1.0
+"""Vehicle s the connection waits for the link's round trip to be measured."""
 
 
 def command_until(
@@ -91,6 +95,8 @@ class MavlinkPhases:
             self.session.receive(0.05)
         self.link.pin_vehicle()
         self.progress(f"connected to system {state.system_id}")
+        measured = lambda t: self.link.round_trip_s() is not None  # noqa: E731
+        self.session.tick_until(measured, ROUND_TRIP_WAIT_S, None, "")
 
     def start(self, idle: Idle) -> None:
         """Pre-stream, OFFBOARD, arm.

@@ -79,6 +79,7 @@ from offboard.flight_plan.stretch import (
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
 from offboard.guidance.gain_design import loop_delay_s, vehicle_gains
+from offboard.guidance.source_tuning import FixStatistics
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.vehicle_compensation import (
     lead_lags,
@@ -325,16 +326,23 @@ class Runner:
         lag = f"attitude lag {model.attitude_lag_s:.3f} s"
         self.progress(f"vehicle px4: {model.description}; {lag}")
 
+    def _design_gains(self, vehicle: VehicleModel, fixes: FixStatistics) -> None:
+        """The tracking gains for the loop's delay as measured on the ground."""
+        rtt = self.vehicle.round_trip_s()
+        delay = loop_delay_s(fixes.latency_s, 1.0 / fixes.rate_hz, rtt)
+        self.guidance.set_gains(vehicle_gains(vehicle, delay))
+        self._source_info |= {"round_trip_s": rtt, "loop_delay_s": round(delay, 4)}
+        seen = "unmeasured" if rtt is None else f"{1e3 * rtt:.0f} ms"
+        self.progress(f"loop delay {1e3 * delay:.0f} ms (round trip {seen})")
+
     def _preflight(self) -> None:
         mission_plan = self.plan_mission()
         started, limit = self.session.now(), self.config.preflight_timeout_s
         choice = choose_source(self.session, limit)
-        if self.vehicle_model is not None:  # the loop's delay is known now
-            s = choice.stats
-            delay = loop_delay_s(s.latency_s, 1.0 / s.rate_hz)
-            self.guidance.set_gains(vehicle_gains(self.vehicle_model, delay))
-        self.log.position_source = choice.source.value
         self._source_info = choice.to_json()
+        if self.vehicle_model is not None:  # the loop's delay is known now
+            self._design_gains(self.vehicle_model, choice.stats)
+        self.log.position_source = choice.source.value
         self.progress(choice.describe())
         left = limit - (self.session.now() - started)
         self.session.tick_until(

@@ -14,6 +14,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from offboard.flight.link import LinkKind
 from offboard.flight.position_source import PositionFixes
 from offboard.flight.rejections import Rejections
@@ -27,6 +29,7 @@ from protocol.messages import (
     Heartbeat,
     ParamRequestRead,
     SetAttitudeTarget,
+    Timesync,
 )
 from protocol.modes import MavState, Px4MainMode
 from protocol.signing import SigningConfig, load_signing_key
@@ -37,6 +40,12 @@ OWN_SYSID = 245
 OWN_COMPID = MavComponent.ONBOARD_COMPUTER
 HEARTBEAT_S = 1.0
 """Interval of the companion computer's heartbeat, s."""
+TIMESYNC_S = 0.05
+"""Interval of the TIMESYNC requests until the round trip is measured, vehicle s ..."""
+TIMESYNC_MEASURED_S = 1.0
+"""... and after (the link's statistics keep following it)."""
+MIN_RTT_SAMPLES = 5
+"""Round trips needed before `VehicleLink.round_trip_s` answers."""
 SET_MODE_OFFBOARD = (1.0, float(Px4MainMode.OFFBOARD))
 """DO_SET_MODE params: custom mode enabled, PX4 main mode OFFBOARD."""
 
@@ -73,6 +82,7 @@ class VehicleLink:
         self.rejections = rejections
         self.state = VehicleState(sysid, rejections, positions)
         self._next_heartbeat = 0.0
+        self._next_timesync = 0.0
 
     kind = LinkKind.MAVLINK
 
@@ -121,10 +131,30 @@ class VehicleLink:
                                         param_id=name, param_index=-1))  # fmt: skip
 
     def heartbeat(self, t: float) -> None:
-        """The heartbeat, if one is due at vehicle time ``t``."""
+        """The heartbeat and a TIMESYNC request, each if due at vehicle time ``t``."""
         if t >= self._next_heartbeat:
             self._next_heartbeat = t + HEARTBEAT_S
             self.send_heartbeat()
+        if t >= self._next_timesync:
+            measured = len(self.link.recent_rtt_s()) >= MIN_RTT_SAMPLES
+            self._next_timesync = t + (TIMESYNC_MEASURED_S if measured else TIMESYNC_S)
+            self.link.send(Timesync(tc1=0, ts1=time.monotonic_ns()))
+
+    def round_trip_s(self) -> float | None:
+        """The link's round trip in vehicle s, or None before enough replies.
+
+        The 90th percentile of the recent TIMESYNC round trips (wall s)
+        times the vehicle clock's rate; None before `MIN_RTT_SAMPLES`
+        replies (a vehicle that does not answer).
+
+        The guidance clock follows the telemetry's stamps, so the way down
+        is invisible in a fix's latency; this is what the setpoints and the
+        fixes spend on the link together (`offboard.guidance.gain_design`).
+        """
+        rtt = self.link.recent_rtt_s()
+        if len(rtt) < MIN_RTT_SAMPLES:
+            return None
+        return float(np.percentile(rtt, 90)) * self.state.clock.rate
 
     def send_heartbeat(self) -> None:
         """An onboard computer's heartbeat (MAV_TYPE_ONBOARD_CONTROLLER)."""

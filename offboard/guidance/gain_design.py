@@ -49,7 +49,9 @@ LAB_LATENCY_S = 0.02
 """A position fix this late on arrival (mocap processing and the link, one
 way) is what `DELAY_S` covers ..."""
 LAB_INTERVAL_S = 0.01
-"""... at this interval between fixes (100 Hz)."""
+"""... at this interval between fixes (100 Hz) ..."""
+LAB_ROUND_TRIP_S = 0.005
+"""... over a link with this round trip (a few ms of WiFi or USB both ways)."""
 INTEGRAL_LIMIT_G = 0.2
 """The integral's least reach, as a share of gravity (a 20 % thrust-map
 error); a vehicle with a thrust uncertainty u gets ``0.1 + 2 u`` if that is
@@ -133,20 +135,34 @@ def design_axis(lag_s: float, delay_s: float = DELAY_S) -> AxisDesign:
     return AxisDesign(lo, kp, kd, ki, pm, wc)
 
 
-def loop_delay_s(latency_s: float, interval_s: float) -> float:
+def loop_delay_s(
+    latency_s: float, interval_s: float, round_trip_s: float | None = None
+) -> float:
     """The loop's delay for a position source measured in flight conditions, s.
 
-    `DELAY_S`, plus twice what the fixes arrive later than `LAB_LATENCY_S`
-    (the setpoints cross the same link the other way) and half of what they
-    come further apart than `LAB_INTERVAL_S`: a slow or laggy link gets
-    softer gains rather than a loop without margin (a 20 ms link each way
-    with 20 % loss diverged on the lab's gains).
+    `DELAY_S`, plus what the fixes and the setpoints spend beyond the lab's
+    (`LAB_LATENCY_S`, `LAB_ROUND_TRIP_S`), plus half of what the fixes come
+    further apart than `LAB_INTERVAL_S`: a slow or laggy link gets softer
+    gains rather than a loop without margin (a 20 ms link each way with
+    20 % loss diverged on the lab's gains).
+
+    The guidance clock follows the fixes' stamps, so a fix's latency holds
+    what the source spends before stamping (motion capture) but not the way
+    down the link; the measured round trip holds both ways of the link.
+    Without one (a link that does not answer TIMESYNC), the way down is
+    taken as long as the latency beyond the lab's, and the way up too.
 
     Args:
         latency_s: median fix latency, arrival minus stamp, s (>= 0).
         interval_s: median interval between fixes, s (> 0).
+        round_trip_s: the link's round trip, vehicle s (a high percentile),
+            or None if unmeasured.
     """
-    extra = 2.0 * max(latency_s - LAB_LATENCY_S, 0.0)
+    if round_trip_s is None:
+        extra = 2.0 * max(latency_s - LAB_LATENCY_S, 0.0)
+    else:
+        lab = LAB_LATENCY_S + LAB_ROUND_TRIP_S
+        extra = max(latency_s + round_trip_s - lab, 0.0)
     return DELAY_S + extra + 0.5 * max(interval_s - LAB_INTERVAL_S, 0.0)
 
 

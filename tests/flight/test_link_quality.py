@@ -17,6 +17,9 @@ def test_lossy_laggy_link_still_tracks_within_5_cm():
     assert summary["final_error_m"] < 0.1
     vehicle = stats.peers[(1, 1)]
     assert 12 < vehicle.loss_percent < 28  # the SITL did drop a fifth (seq gaps)
+    (line,) = [x for x in flight.log if x.startswith("loop delay")]
+    rtt_ms = float(line.split("round trip ")[1].split(" ms")[0])
+    assert 38 <= rtt_ms <= 120, line  # 2 x 20 ms, 5 ms jitter; softer gains
     print(f"lossy link: rms {1e3 * summary['tracking_rms_m']:.1f} mm, max "
           f"{1e3 * summary['tracking_max_m']:.1f} mm, seen loss "
           f"{vehicle.loss_percent:.1f} %")  # fmt: skip

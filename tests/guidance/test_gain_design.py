@@ -9,6 +9,8 @@ import pytest
 from offboard.guidance.gain_design import (
     DELAY_S,
     INTEGRAL_RATIO,
+    LAB_LATENCY_S,
+    LAB_ROUND_TRIP_S,
     PHASE_MARGIN_DEG,
     design_axis,
     loop_delay_s,
@@ -109,3 +111,19 @@ def test_a_laggy_or_slow_source_lengthens_the_delay_and_softens_the_gains():
     assert margin_at(laggy, 0.081, loop_delay_s(0.035, 0.01))[1] == pytest.approx(
         PHASE_MARGIN_DEG, abs=0.5
     )
+
+
+def test_a_measured_round_trip_counts_once_beside_the_fixes_latency():
+    """A round trip adds as measured, beside the fixes' latency (not doubled).
+
+    The guidance clock hides the way down from a fix's latency; the round
+    trip holds both ways.
+    """
+    lab = LAB_LATENCY_S + LAB_ROUND_TRIP_S
+    assert loop_delay_s(0.01, 0.01, 0.004) == DELAY_S  # within the lab's
+    assert loop_delay_s(0.005, 0.01, 0.045) == pytest.approx(
+        DELAY_S + 0.05 - lab
+    )  # a 20 ms link each way, 5 ms jitter (the lossy-link flight's figures)
+    assert loop_delay_s(0.035, 0.01, 0.005) == pytest.approx(
+        DELAY_S + 0.04 - lab
+    )  # a late source on a quick link: its latency once, not twice

@@ -256,6 +256,8 @@ def test_timesync_round_trip_time(pair):
     assert stats.rtt_samples == 1
     assert 0.0 < stats.rtt_max_ms < 1000.0
     assert stats.rtt_mean_ms == pytest.approx(stats.rtt_max_ms, rel=1e-12)  # one
+    (recent,) = client.recent_rtt_s()
+    assert recent == pytest.approx(1e-3 * stats.rtt_max_ms, rel=1e-12)
 
 
 def test_bad_datagrams_never_raise_and_are_counted(pair, links):
