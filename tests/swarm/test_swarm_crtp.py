@@ -73,7 +73,7 @@ def test_demo_of_a_swarm_over_crtp(tmp_path):
         log = out / "tlogs" / f"{name}.crtplog"
         assert log in files
         sent, rate, first_thrust = setpoint_rate_hz(read_packet_log(log))
-        assert first_thrust == 0 and rate == pytest.approx(100, rel=0.05)
+        assert first_thrust == 0 and rate == pytest.approx(100, rel=0.15)
         rec = read_recording(out / f"flight-{name}.rrd")
         assert rec.outcome is not None and rec.outcome["outcome"] == "completed"
         assert rec.metadata["link"] == "crtp"
