@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
+from synthetic_flight import table_4_2_flight, write_synthetic_flight
 
-from offboard import load_mission, plan
-from offboard.flight_plan import build_flight
+from offboard import load_mission
 from offboard.mission.file import resolve_mission
 from offboard.recording import FlightRecorder, read_recording, time_ns
 from offboard.recording.blueprint import (
@@ -38,7 +38,6 @@ pytestmark = [
 ]
 
 T0 = 100.0
-GROUND = np.array([-1.0, -1.0, 0.0])
 PLANNER = {
     "total_ms": 6.4,
     "lossless_gap": 1.8e-9,
@@ -223,39 +222,18 @@ def test_closest_pair_is_where_the_summary_says():
 
 
 def _record(path, flight, compact: bool) -> FlightRecorder:
-    mission = load_mission("table_4_2")
-    # batches only where the loop drains (not on the flush thread's wall clock)
-    rec = FlightRecorder(path, compact=compact, flush_interval_s=3600.0)
-    rec.log_mission(
-        mission, resolve_mission("table_4_2").read_text(), {"planner": PLANNER}
-    )
-    rec.log_flight_plan(flight, T0)
-    q = np.array([1.0, 0.0, 0.0, 0.0])
-    for k, t in enumerate(T0 + np.arange(0.0, flight.duration, 0.01)):
-        ref = flight.reference(t - T0)
-        est = ref.position + 0.002 * np.sin(k)
-        rec.log_tick(
-            t,
-            ref_position=ref.position,
-            ref_velocity=ref.velocity,
-            est_position=est,
-            est_velocity=ref.velocity,
-            setpoint_u_world=ref.u,
-            thrust_normalized=0.5,
-            q_ned_frd_cmd=q,
-            error_m=float(np.linalg.norm(ref.position - est)),
-        )
-        if k % 25 == 0:
-            rec.drain()  # a batch, as the flush thread sends them
-    rec.log_outcome(SUMMARY)
-    rec.close()
-    return rec
+    """Batches only where the loop drains (not on the flush thread's wall clock)."""
+    return write_synthetic_flight(
+        path, flight, T0, SUMMARY, {"planner": PLANNER},
+        mission_text=resolve_mission("table_4_2").read_text(),
+        wobble=lambda k: np.full(3, 0.002 * np.sin(k)),
+        compact=compact, flush_interval_s=3600.0,
+    )  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def flights(tmp_path_factory):
-    mission = load_mission("table_4_2")
-    flight = build_flight(mission, plan(mission), GROUND)
+    flight = table_4_2_flight()
     folder = tmp_path_factory.mktemp("layout")
     loose = _record(folder / "loose.rrd", flight, compact=False)
     packed = _record(folder / "packed.rrd", flight, compact=True)

@@ -8,10 +8,10 @@ import numpy as np
 import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
+from synthetic_flight import table_4_2_flight, write_synthetic_flight
 
-from offboard import load_mission, plan
-from offboard.flight_plan import build_flight
-from offboard.recording import FlightRecorder, read_recording, time_ns
+from offboard import load_mission
+from offboard.recording import read_recording, time_ns
 from offboard.recording.blueprint import error_range, plot_origins
 from offboard.recording.paths import MISSION_TIMELINE, TIMELINE, round_number
 from offboard.recording.plot_marks import BOUNDARY_ENTITY, BOUNDARY_POINTS, PlotSamples
@@ -34,31 +34,11 @@ SUMMARY = {
 @pytest.fixture(scope="module")
 def closed(tmp_path_factory):
     """A synthetic table_4_2 flight (the reference plus a wobble), closed."""
-    mission = load_mission("table_4_2")
-    flight = build_flight(mission, plan(mission), np.array([-1.0, -1.0, 0.0]))
+    flight = table_4_2_flight()
     path = tmp_path_factory.mktemp("marks") / "flight.rrd"
-    rec = FlightRecorder(path, flush_interval_s=3600.0)
-    rec.log_mission(mission, "", {"planner": {"total_ms": 5.123456}})
-    rec.log_flight_plan(flight, T0)
-    q = np.array([1.0, 0.0, 0.0, 0.0])
-    for k, t in enumerate(T0 + np.arange(0.0, flight.duration, 0.01)):
-        ref = flight.reference(t - T0)
-        est = ref.position + 0.01 * np.array([np.sin(k / 9), np.cos(k / 7), 0.0])
-        rec.log_tick(
-            t,
-            ref_position=ref.position,
-            ref_velocity=ref.velocity,
-            est_position=est,
-            est_velocity=ref.velocity,
-            setpoint_u_world=ref.u,
-            thrust_normalized=0.5,
-            q_ned_frd_cmd=q,
-            error_m=float(np.linalg.norm(ref.position - est)),
-        )
-        if k % 25 == 0:
-            rec.drain()
-    rec.log_outcome(SUMMARY)
-    rec.close()
+    write_synthetic_flight(path, flight, T0, SUMMARY,
+                           {"planner": {"total_ms": 5.123456}},
+                           flush_interval_s=3600.0)  # fmt: skip
     return flight, path
 
 

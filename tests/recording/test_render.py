@@ -16,10 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from synthetic_flight import table_4_2_flight, write_synthetic_flight
 
-from offboard import load_mission, plan
-from offboard.flight_plan import build_flight
-from offboard.recording import FlightRecorder, read_recording, record_swarm
+from offboard.recording import read_recording, record_swarm
 from offboard.recording.browser_check import chromium_missing, load_page
 from offboard.recording.render import (
     blank_fraction,
@@ -49,32 +48,10 @@ SUMMARY = {
 @pytest.fixture(scope="module")
 def flight_file(tmp_path_factory) -> Path:
     """A synthetic flight of table_4_2 (the reference plus a wobble), closed."""
-    mission = load_mission("table_4_2")
-    flight = build_flight(mission, plan(mission), np.array([-1.0, -1.0, 0.0]))
     path = tmp_path_factory.mktemp("render") / "flight.rrd"
-    rec = FlightRecorder(path)
-    rec.log_mission(mission, "", {"planner": {"total_ms": 5.0}})
-    rec.log_flight_plan(flight, T0)
-    q = np.array([1.0, 0.0, 0.0, 0.0])
-    for k, t in enumerate(T0 + np.arange(0.0, flight.duration, 0.01)):
-        ref = flight.reference(t - T0)
-        est = ref.position + 0.01 * np.array([np.sin(k / 9), np.cos(k / 7), 0.0])
-        rec.log_tick(
-            t,
-            ref_position=ref.position,
-            ref_velocity=ref.velocity,
-            est_position=est,
-            est_velocity=ref.velocity,
-            setpoint_u_world=ref.u,
-            thrust_normalized=0.5,
-            q_ned_frd_cmd=q,
-            vehicle_position=est,
-            vehicle_velocity=ref.velocity,
-            q_ned_frd_vehicle=q,
-            error_m=float(np.linalg.norm(ref.position - est)),
-        )
-    rec.log_outcome(SUMMARY)
-    rec.close()
+    write_synthetic_flight(path, table_4_2_flight(), T0, SUMMARY,
+                           {"planner": {"total_ms": 5.0}}, drain_every=None,
+                           with_vehicle=True)  # fmt: skip
     return path
 
 
