@@ -51,9 +51,11 @@ from collections.abc import Callable
 import numpy as np
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.flight_metadata import mission_source, mission_text, vehicle_info
 from offboard.flight.landing import LandingWorker
 from offboard.flight.link_choice import open_mocap_input, open_vehicle_link, phases_for
 from offboard.flight.member import SwarmMember
+from offboard.flight.mission_planning import plan_mission, plan_take_off_and_landing
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import PositionFixes
 from offboard.flight.rejections import Rejections
@@ -67,15 +69,12 @@ from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import (
     FlightPlan,
     Reference,
-    build_flight,
     hold_at_start,
     with_jerk_limit,
 )
 from offboard.flight_plan.stretch import (
     FlownPlan,
     Margins,
-    MarginsInfeasible,
-    plan_with_margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
 from offboard.guidance.gain_design import loop_delay_s, vehicle_gains
@@ -86,16 +85,15 @@ from offboard.guidance.vehicle_compensation import (
     tilt_world_from_q_ned_frd,
 )
 from offboard.guidance.vehicle_thrust import thrust_model
-from offboard.mission.file import load_mission, resolve_mission
+from offboard.mission.file import load_mission
 from offboard.mission.model import Mission, MissionError
 from offboard.mission.vehicle_check import check_flown_vehicle
-from offboard.planning import InfeasibleMission, Plan, PlanningError, SolverFailed
-from offboard.planning.progress import announce_if_slow, mission_line
+from offboard.planning import Plan
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import TargetSource
 from offboard.vehicle.file import load_vehicle, resolve_vehicle
-from offboard.vehicle.model import FittedMap, VehicleModel
+from offboard.vehicle.model import VehicleModel
 from offboard.vehicle.px4 import PX4, PX4_PARAMS, px4_vehicle
 from protocol.codec import Codec
 from protocol.link import UdpLink
@@ -159,7 +157,7 @@ class Runner:
             try:
                 self._with_margins()
             except MissionError as exc:
-                raise exc.with_source(self._mission_source()) from None
+                raise exc.with_source(mission_source(self.config.mission)) from None
         if self.vehicle_name != PX4:
             self._use_vehicle(load_vehicle(resolve_vehicle(self.vehicle_name, _OR_PX4)))
         self.rejections = Rejections(self.progress)
@@ -229,7 +227,7 @@ class Runner:
         try:
             check_flown_vehicle(self.mission.vehicle, vehicle)
         except MissionError as exc:
-            raise exc.with_source(self._mission_source()) from None
+            raise exc.with_source(mission_source(self.config.mission)) from None
         self.vehicle_model = vehicle
         self._guidance = Guidance(
             self.mission.vehicle, thrust_model(vehicle, self.config.thrust_scale),
@@ -243,12 +241,6 @@ class Runner:
     def _vehicle_label(self) -> str:
         """The vehicle's name for the summary (``profile``): the model's, or px4."""
         return self.vehicle_model.name if self.vehicle_model else PX4
-
-    def _mission_source(self) -> str:
-        try:
-            return str(resolve_mission(self.config.mission))
-        except (OSError, ValueError):
-            return self.config.mission
 
     @property
     def link(self) -> UdpLink:
@@ -363,9 +355,12 @@ class Runner:
         self.log.segments = [s.name for s in self.flight.segments]
         self._start_replanning(mission_plan)
         if self.recorder is not None:
-            self.recorder.log_mission(self.mission, self._mission_text(), {
+            gains = self.guidance.tracker.gains if self.vehicle_model else None
+            vehicle = vehicle_info(self.vehicle_name, self.vehicle_model, gains,
+                                   self.ff_lead_s, self.ff_lead_z_s)  # fmt: skip
+            self.recorder.log_mission(self.mission, mission_text(self.config.mission), {
                 "profile": self.config.profile,
-                "vehicle": self._vehicle_info(),
+                "vehicle": vehicle,
                 "planner": mission_plan.summary(),
                 "flight_segments": self.log.segments,
                 "position_source": self.log.position_source,
@@ -376,24 +371,6 @@ class Runner:
         gc.freeze()  # setpoint stream past the vehicle's offboard-loss timeout
         self.progress(f"planned {', '.join(self.log.segments)}: "
                       f"{self.flight.duration:.2f} s")  # fmt: skip
-
-    def _vehicle_info(self) -> dict[str, object]:
-        """The vehicle flown, for the recording's metadata."""
-        v = self.vehicle_model
-        if v is None:
-            return {"name": self.vehicle_name}
-        thrust = f"map {v.thrust.path}"
-        if not isinstance(v.thrust, FittedMap):
-            thrust = f"linear, hover fraction {v.thrust.hover_fraction:.4g}"
-        gains = self.guidance.tracker.gains
-        return {"name": v.name, "source": v.source, "mass_kg": v.mass_kg,
-                "thrust_min_n": v.thrust_min_n, "thrust_max_n": v.thrust_max_n,
-                "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
-                "thrust_lag_s": v.thrust_lag_s, "drag_per_s": list(v.drag_per_s),
-                "tilt_correction_per_s": v.tilt_correction_per_s,
-                "ff_lead_s": self.ff_lead_s, "ff_lead_z_s": self.ff_lead_z_s,
-                "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
-                          "ki": gains.ki_active.tolist()}}  # fmt: skip
 
     def plan_mission(self) -> Plan:
         """The mission's preflight plan with the flight's margins; no vehicle needed.
@@ -415,7 +392,8 @@ class Runner:
         if self.member is not None:
             return self.member.mission_plan
         if self._planned is None:
-            self._planned = self._plan_with_margins()
+            margins, stretch = self._margins(), self.config.stretch
+            self._planned = plan_mission(self.mission, margins, stretch, self.progress)
             self._flown = self._planned.flown
             stretched_from = self._planned.stretched_from
             if stretched_from is not None:
@@ -427,38 +405,14 @@ class Runner:
                 )
         return self._planned.plan
 
-    def _plan_with_margins(self) -> FlownPlan:
-        """`plan_with_margins` of the mission, its failures as a named outcome."""
-        margins = self._margins()
-        flown = margins.apply(self.mission)
-        try:
-            with announce_if_slow(mission_line(flown), self.progress):
-                return plan_with_margins(self.mission, margins, self.config.stretch)
-        except MarginsInfeasible as exc:
-            raise FlightEnded(Outcome.MARGINS_INFEASIBLE, str(exc)) from None
-        except (PlanningError, MissionError) as exc:
-            raise self._planning_ended(exc, "mission") from None
-
     def plan_flight(self, mission_plan: Plan, ground: np.ndarray | None) -> FlightPlan:
-        """Take-off (from ``ground``), the mission, hold and landing (`build_flight`).
+        """Take-off (from ``ground``), the mission, hold and landing.
 
         Raises:
             FlightEnded: PLAN_INFEASIBLE or SOLVER_FAILED (take-off or landing).
         """
-        try:
-            return build_flight(self._limited(), mission_plan, ground,
-                                self.config.hold_s)  # fmt: skip
-        except (PlanningError, MissionError) as exc:
-            raise self._planning_ended(exc, "take-off and landing") from None
-
-    @staticmethod
-    def _planning_ended(exc: Exception, what: str) -> FlightEnded:
-        """A planner's exception as the flight's end: infeasible, or solver trouble."""
-        if isinstance(exc, InfeasibleMission | MissionError):
-            return FlightEnded(Outcome.PLAN_INFEASIBLE, str(exc))
-        if isinstance(exc, SolverFailed):  # no plan to fly; the program not saved
-            return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: solver trouble: {exc}")
-        return FlightEnded(Outcome.SOLVER_FAILED, f"{what}: planner trouble: {exc}")
+        return plan_take_off_and_landing(self._limited(), mission_plan, ground,
+                                         self.config.hold_s)  # fmt: skip
 
     def _margins(self) -> Margins:
         """The flight's thrust, tilt and jerk margins (`FlyConfig.margins`)."""
@@ -692,12 +646,6 @@ class Runner:
             vehicle_velocity=v.velocity_world, q_ned_frd_vehicle=v.q_ned_frd,
             error_m=error,
         )  # fmt: skip
-
-    def _mission_text(self) -> str:
-        try:
-            return resolve_mission(self.config.mission).read_text()
-        except (OSError, ValueError):
-            return ""
 
     def _receive_target(self) -> None:
         """FOLLOW_TARGET from the target's own socket, on the vehicle clock."""
