@@ -41,6 +41,12 @@ from offboard.guidance.step import Setpoint
 RETRY_S = 0.5
 """A command is sent again every this many vehicle s until it takes effect."""
 
+LINK_SILENT_SLACK_S = 0.1
+"""A stale estimate with the telemetry silent since about the last fix (within
+this, s: the fix's latency) is the link's loss: it waits this much longer for
+the telemetry timeout, so the outcome names the cause (the fix is stamped
+before it is sent, so its age passes the limit a latency before the silence)."""
+
 SetpointSource = Callable[[float], Setpoint]
 """The setpoint at vehicle time t (s)."""
 
@@ -187,7 +193,8 @@ class Session:
         if not self.in_flight:
             return
         age = self.observer.estimate(t).age_s
-        if age > c.stale_limit_s:
+        link_silent = silent >= age - LINK_SILENT_SLACK_S  # nothing since the fix
+        if age > c.stale_limit_s + (LINK_SILENT_SLACK_S if link_silent else 0.0):
             stream = state.positions.stream
             source = source_of(stream).value if stream else "position"
             why = f"no {source} fix for {age:.3f} s"

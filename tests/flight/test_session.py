@@ -77,6 +77,8 @@ class LoopbackVehicle:
         armed: what its heartbeat says.
         talking: it sends telemetry (False: silent).
         fixes: it sends motion-capture fixes (ODOMETRY).
+        fix_latency_s: how old a fix's stamp is when it is sent, s (a lab's
+            motion capture: about 10 ms).
         position_world: where it is, m.
         setpoints, commands: what it received from the runner.
     """
@@ -90,6 +92,7 @@ class LoopbackVehicle:
         self.armed = True
         self.talking = True
         self.fixes = True
+        self.fix_latency_s = 0.0
         self.position_world = np.array([0.5, -0.2, 1.2])
         self.setpoints: list[SetAttitudeTarget] = []
         self.commands: list[CommandLong] = []
@@ -118,7 +121,7 @@ class LoopbackVehicle:
         ms = int(t * 1e3)
         self.link.send(Attitude(time_boot_ms=ms, roll=0.0, pitch=0.0, yaw=0.0))
         if self.fixes:
-            fix = Odometry(time_usec=int(t * 1e6),
+            fix = Odometry(time_usec=int((t - self.fix_latency_s) * 1e6),
                            pos_ned=tuple(ned_from_world(self.position_world)),
                            q_ned_frd=(float("nan"),) * 4,
                            estimator_type=EstimatorType.MOCAP)  # fmt: skip
@@ -220,6 +223,25 @@ def test_in_flight_the_vehicle_leaving_offboard_is_offboard_lost(flight):
         session.tick_until(lambda t: False, 2.0, None, "", lambda t: LEVEL_SETPOINT)
     assert ended.value.outcome is Outcome.OFFBOARD_LOST
     assert ended.value.reason == "vehicle in AUTO.LOITER"
+
+
+def test_in_flight_silence_is_telemetry_lost_though_the_fixes_age_first(flight):
+    """All silent: TELEMETRY_LOST, though the fixes' age passes its limit first.
+
+    The last fix was stamped 30 ms before it was sent: its age passes the
+    stale limit before the silence passes the telemetry timeout, yet the
+    cause named is the silence (both stopped together).
+    """
+    session, vehicle = flight
+    vehicle.fix_latency_s = 0.03
+    session.receive(0.1)
+    session.in_flight = True
+    vehicle.talking = False
+    with pytest.raises(FlightEnded) as ended:
+        session.tick_until(lambda t: False, 5.0, None, "", lambda t: LEVEL_SETPOINT)
+    assert ended.value.outcome is Outcome.TELEMETRY_LOST, ended.value.reason
+    silence = float(ended.value.reason.split("for ")[1].split(" s")[0])
+    assert 0.5 < silence < 0.5 + 0.05
 
 
 def test_in_flight_no_fix_for_the_stale_limit_is_estimator_stale(flight):
