@@ -31,8 +31,8 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from crtp_harness import crtp_sitl
 
-from offboard.flight.crtp_link import quiet_cflib
-from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID
+from offboard.flight.link.crtp_link import quiet_cflib
+from offboard.flight.link.vehicle_link import OWN_COMPID, OWN_SYSID
 from protocol.codec import Codec
 from protocol.enums import MavComponent
 from protocol.link import UdpLink

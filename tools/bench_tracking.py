@@ -63,13 +63,13 @@ from thesis_like import thesis_like_mission
 
 from offboard.demo.sitl_process import running_sitl
 from offboard.flight.config import FlyConfig
-from offboard.flight.legacy_setpoint import cflib_setpoint
 from offboard.flight.link import LinkKind
+from offboard.flight.link.legacy_setpoint import cflib_setpoint
+from offboard.flight.link.vehicle_link import OWN_COMPID, OWN_SYSID
 from offboard.flight.outcome import FlightEnded
 from offboard.flight.position_source import PositionSource
 from offboard.flight.runner import Runner
 from offboard.flight.summary import FlightSummary
-from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID
 from offboard.flight_plan import Reference
 from offboard.guidance.estimation import ObserverParams, VelocityObserver
 from offboard.guidance.step import Guidance

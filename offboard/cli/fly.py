@@ -2,7 +2,7 @@
 
 ``--connect udpin:HOST:PORT`` / ``udpout:HOST:PORT`` flies a PX4-style
 vehicle over MAVLink; ``udp://HOST:PORT`` or ``radio://DEV/CH/RATE/ADDR``
-a Crazyflie over CRTP through cflib (`offboard.flight.link_choice`;
+a Crazyflie over CRTP through cflib (`offboard.flight.link.link_choice`;
 ``--tlog`` then writes a CRTP packet log, `protocol.crtp.packet_log`).
 
 The vehicle flown is ``--vehicle NAME|FILE|px4`` (``docs/vehicles.md``), or

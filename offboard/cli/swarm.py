@@ -28,7 +28,7 @@ from offboard.cli.common import (
     EXIT_SOLVER,
     stop_on_signals,
 )
-from offboard.flight.link_choice import count_up
+from offboard.flight.link.link_choice import count_up
 from offboard.guidance.thrust_map import thrust_map_names
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm

@@ -16,7 +16,7 @@ writes into the output folder:
 It needs no display and exits with the flight's exit code. With ``link =
 crtp`` (``offboard demo --link crtp``) the emulator is a Crazyflie that
 speaks CRTP only (``--link none --crtp``) and the runner flies it through
-cflib over ``udp://`` (`offboard.flight.crtp_link`).
+cflib over ``udp://`` (`offboard.flight.link.crtp_link`).
 """
 
 from __future__ import annotations

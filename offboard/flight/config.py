@@ -49,7 +49,7 @@ class FlyConfig:
     start_tolerance_m: float = 0.3
     position: PositionSource = PositionSource.AUTO  # offboard.flight.position_source
     mocap: str | None = None  # udpin:HOST:PORT: mocap ODOMETRY there, CRTP only
-    # (offboard.flight.mocap_input: fused, and forwarded to the vehicle as extpos)
+    # (offboard.flight.link.mocap_input: fused, and forwarded to the vehicle as extpos)
     replan: ReplanSettings | None = None  # None: no in-flight replanning
     target_sysid: int | None = None  # FOLLOW_TARGET source (offboard.replanning.target)
     target_link: str = "udpin:0.0.0.0:14560"  # where FOLLOW_TARGET arrives

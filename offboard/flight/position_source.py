@@ -8,7 +8,7 @@ Two kinds of position reach the guidance process (``offboard fly
 - **vehicle**: the vehicle's own estimate, as a PX4 vehicle streams it:
   LOCAL_POSITION_NED, or ODOMETRY of any other estimator type.
 
-`offboard.flight.vehicle_state` turns every accepted message of either
+`offboard.flight.link.vehicle_state` turns every accepted message of either
 kind into a `PositionFix` of its *stream* (``ODOMETRY/MOCAP``,
 ``LOCAL_POSITION_NED``, ``ODOMETRY/VIO``, ...) and offers it here;
 `PositionFixes` is the one place that keeps them and hands out the fixes

@@ -1,16 +1,16 @@
 """``offboard fly``: the session that flies a mission over MAVLink or CRTP.
 
-The ``--connect`` URL picks the link (`offboard.flight.link_choice`):
+The ``--connect`` URL picks the link (`offboard.flight.link.link_choice`):
 MAVLink (``udpin:``/``udpout:``) or CRTP through cflib (``udp://``,
 ``radio://``); the phases below are the same, their vehicle actions the
-link's (`offboard.flight.mavlink_phases`, `offboard.flight.crtp_phases`).
+link's (`offboard.flight.link.mavlink_phases`, `offboard.flight.link.crtp_phases`).
 Phases, each with a deadline (vehicle seconds unless said otherwise):
 
 1. connect: wait for the vehicle's heartbeat (``connect_timeout_s`` wall s);
    the first autopilot heard, or ``--sysid``; over CRTP cflib's connect,
    the parameters and the log blocks. With ``--vehicle px4`` the
    vehicle model is then read from the vehicle's parameters
-   (`offboard.flight.vehicle_params`); any other vehicle is a file, read
+   (`offboard.flight.link.vehicle_params`); any other vehicle is a file, read
    and checked against the mission's ``[vehicle]`` before anything is sent
    (`offboard.mission.vehicle_check`).
 2. preflight: fresh telemetry, a position source chosen (``--position``,
@@ -38,7 +38,7 @@ over (over CRTP: the Crazyflie's watchdog, level-out then cut); the
 runner never resumes. Ctrl-C (``stop`` set) in flight plans a landing from
 the current state (`offboard.flight.landing`) and flies it before exiting
 (outcome INTERRUPTED). Input that must not be believed is refused and
-counted (`offboard.flight.vehicle_state`, `offboard.flight.rejections`);
+counted (`offboard.flight.link.vehicle_state`, `offboard.flight.link.rejections`);
 once the vehicle is heard, a listening link talks to its address only.
 """
 
@@ -53,19 +53,23 @@ import numpy as np
 from offboard.flight.config import FlyConfig
 from offboard.flight.flight_metadata import mission_source, mission_text, vehicle_info
 from offboard.flight.landing import LandingWorker
-from offboard.flight.link_choice import open_mocap_input, open_vehicle_link, phases_for
+from offboard.flight.link.link_choice import (
+    open_mocap_input,
+    open_vehicle_link,
+    phases_for,
+)
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_link import OWN_COMPID, OWN_SYSID, VehicleLink
+from offboard.flight.link.vehicle_params import read_params
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.member import SwarmMember
 from offboard.flight.mission_planning import plan_mission, plan_take_off_and_landing
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import PositionFixes
-from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
 from offboard.flight.source_choice import choose_source
 from offboard.flight.summary import FlightLog, FlightSummary
 from offboard.flight.takeover import airborne, take_over
-from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID, VehicleLink
-from offboard.flight.vehicle_params import read_params
-from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import (
     FlightPlan,
     Reference,

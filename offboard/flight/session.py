@@ -1,7 +1,7 @@
 """The setpoint loop on the vehicle's clock, and the faults that end a flight.
 
 A `Session` ticks at ``rate_hz`` setpoints per *vehicle* second (the clock
-follows the telemetry's stamps, `offboard.flight.vehicle_clock`, so an
+follows the telemetry's stamps, `offboard.flight.link.vehicle_clock`, so an
 accelerated SITL is flown as well as a real vehicle). Each tick, in order:
 fuse the position fixes that arrived (of the chosen stream,
 `offboard.flight.position_source`), check the faults, stop if the

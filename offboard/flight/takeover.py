@@ -35,11 +35,11 @@ from collections.abc import Callable
 import numpy as np
 
 from offboard.flight.landing import LandingWorker
-from offboard.flight.mavlink_phases import command_until
+from offboard.flight.link.mavlink_phases import command_until
+from offboard.flight.link.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import Session, SetpointSource
-from offboard.flight.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
-from offboard.flight.vehicle_state import VehicleState
 from offboard.flight_plan import FlightPlan, Reference
 from offboard.guidance.step import Guidance, Setpoint
 from protocol.enums import MavCmd, MavResult

@@ -45,7 +45,7 @@ from pathlib import Path
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.link import LinkKind
-from offboard.flight.link_choice import link_kind
+from offboard.flight.link.link_choice import link_kind
 from offboard.flight.member import SwarmMember
 from offboard.flight.outcome import Outcome
 from offboard.flight.runner import Runner

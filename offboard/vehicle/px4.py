@@ -2,7 +2,7 @@
 
 A PX4 vehicle takes normalized thrust and hovers at its ``MPC_THR_HOVER``;
 guidance reads that parameter from the vehicle (PARAM_REQUEST_READ,
-`offboard.flight.vehicle_params`) and flies the linear fraction-of-hover
+`offboard.flight.link.vehicle_params`) and flies the linear fraction-of-hover
 model (`offboard.vehicle.thrust_model.LinearThrust`) with the mission's
 mass and thrust limits: PX4 publishes no mass, and with the linear model
 the mass cancels (``F / (m g)`` is the commanded acceleration over g).

@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 from cflib.crtp.crtpstack import CRTPPacket
 
-from offboard.flight.crtp_link import CrtpLink, one_line
-from offboard.flight.crtp_telemetry import (
+from offboard.flight.link.crtp_link import CrtpLink, one_line
+from offboard.flight.link.crtp_telemetry import (
     ATTITUDE_BLOCK,
     ESTIMATE_BLOCK,
     ESTIMATE_STREAM,
     LogClock,
 )
+from offboard.flight.link.rejections import Rejections
 from offboard.flight.position_source import PositionFixes, PositionSource
-from offboard.flight.rejections import Rejections
 from offboard.guidance.step import Setpoint
 from protocol.crtp.packet_log import RECEIVED, SENT, read_packet_log
 from protocol.crtp.payloads import RPYT, TIMESTAMP_MODULO

@@ -18,12 +18,12 @@ import pytest
 from cflib.crazyflie import Crazyflie
 from ports import free_udp_port
 
-from offboard.flight.crtp_link import CrtpLink
-from offboard.flight.extpos_forward import ExtposForward
-from offboard.flight.mocap_input import MocapInput
+from offboard.flight.link.crtp_link import CrtpLink
+from offboard.flight.link.extpos_forward import ExtposForward
+from offboard.flight.link.mocap_input import MocapInput
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.position_source import MOCAP_STREAM, PositionFixes, PositionSource
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_state import VehicleState
 from protocol.codec import Codec
 from protocol.crtp.packet_log import SENT, read_packet_log
 from protocol.crtp.ports import LocalizationChannel, Port

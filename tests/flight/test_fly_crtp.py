@@ -23,7 +23,11 @@ from crtp_harness import (
     setpoint_rate_hz,
 )
 
-from offboard.flight.crtp_telemetry import ATTITUDE_BLOCK, ESTIMATE_BLOCK, LOG_BLOCKS
+from offboard.flight.link.crtp_telemetry import (
+    ATTITUDE_BLOCK,
+    ESTIMATE_BLOCK,
+    LOG_BLOCKS,
+)
 from offboard.recording import read_recording, verify_recording
 from protocol.crtp.packet_log import read_packet_log
 

@@ -23,7 +23,7 @@ import pytest
 from crtp_harness import crtp_flight, crtp_sitl, extpos_sent, log_samples, mission_for
 from ports import free_udp_port
 
-from offboard.flight.crtp_telemetry import ESTIMATE_BLOCK, LOG_BLOCKS
+from offboard.flight.link.crtp_telemetry import ESTIMATE_BLOCK, LOG_BLOCKS
 from protocol.crtp.packet_log import SENT, read_packet_log
 from protocol.crtp.ports import Port
 

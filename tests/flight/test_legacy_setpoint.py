@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from offboard.flight.legacy_setpoint import (
+from offboard.flight.link.legacy_setpoint import (
     YAW_GAIN,
     YAW_RATE_LIMIT_DEG_S,
     cflib_setpoint,

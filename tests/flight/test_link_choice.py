@@ -1,24 +1,24 @@
-"""The --connect URL picks the link (offboard.flight.link_choice), in one place."""
+"""The --connect URL picks the link (offboard.flight.link.link_choice), in one place."""
 
 import pytest
 from ports import free_udp_port
 
 from offboard.cli.main import main as fly_main
 from offboard.flight.config import FlyConfig
-from offboard.flight.crtp_link import CrtpLink
 from offboard.flight.link import LinkKind
-from offboard.flight.link_choice import (
+from offboard.flight.link.crtp_link import CrtpLink
+from offboard.flight.link.link_choice import (
     check_crtp_config,
     count_up,
     link_kind,
     open_vehicle_link,
     parse_crtp_uri,
 )
-from offboard.flight.mocap_input import MocapInput
+from offboard.flight.link.mocap_input import MocapInput
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_link import VehicleLink
 from offboard.flight.position_source import PositionFixes, PositionSource
-from offboard.flight.rejections import Rejections
 from offboard.flight.runner import Runner
-from offboard.flight.vehicle_link import VehicleLink
 from protocol.codec import Codec
 from protocol.errors import ProtocolError
 from protocol.link import UdpLink

@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 
 from offboard.flight.config import FlyConfig
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.position_source import (
     LOCAL_POSITION_STREAM,
@@ -25,10 +27,8 @@ from offboard.flight.position_source import (
     PositionFixes,
     PositionSource,
 )
-from offboard.flight.rejections import Rejections
 from offboard.flight.runner import Runner
 from offboard.flight.source_choice import SourceChoice, choose_source
-from offboard.flight.vehicle_state import VehicleState
 from offboard.guidance.estimation import ObserverParams
 from protocol.codec import Codec
 from protocol.enums import EstimatorType, MavAutopilot, MavComponent, MavType

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from udp_relay import Relay
 
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_state import VehicleState
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_state import VehicleState
 from protocol.codec import Codec
 from protocol.enums import EstimatorType, MavAutopilot, MavComponent, MavType
 from protocol.link import UdpLink

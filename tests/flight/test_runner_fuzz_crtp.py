@@ -22,7 +22,7 @@ import time
 import pytest
 from crtp_harness import crtp_flight
 
-from offboard.flight.crtp_telemetry import LOG_BLOCKS
+from offboard.flight.link.crtp_telemetry import LOG_BLOCKS
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(120)]
 BAD = (math.nan, math.inf, -math.inf)

@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 
 from offboard.flight.config import FlyConfig
-from offboard.flight.mavlink_phases import command_until
+from offboard.flight.link.mavlink_phases import command_until
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_link import VehicleLink
 from offboard.flight.outcome import FlightEnded, Outcome
-from offboard.flight.rejections import Rejections
 from offboard.flight.session import RETRY_S, Session
 from offboard.flight.summary import FlightLog
 from offboard.flight.takeover import hold_current_state
-from offboard.flight.vehicle_link import VehicleLink
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.thrust_map import load_thrust_map
 from offboard.mission.file import load_mission

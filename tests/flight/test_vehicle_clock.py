@@ -2,7 +2,7 @@
 
 import pytest
 
-from offboard.flight.vehicle_clock import MIN_SPAN_S, VehicleClockEstimate
+from offboard.flight.link.vehicle_clock import MIN_SPAN_S, VehicleClockEstimate
 
 
 class Wall:

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from pymavlink import mavutil
 
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_link import (
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_link import (
     OWN_COMPID,
     OWN_SYSID,
     SET_MODE_OFFBOARD,

@@ -9,7 +9,7 @@ among by `offboard.flight.position_source`, parameter values, command
 acknowledgements and status texts. Frames are
 converted once, here: MAVLink NED/FRD in, world (z up) out. Times are
 vehicle seconds since boot, from the messages' own stamps, and `clock`
-follows them (`offboard.flight.vehicle_clock`).
+follows them (`offboard.flight.link.vehicle_clock`).
 
 Nothing a datagram says is believed blindly: messages of other systems,
 non-finite or out-of-range fields, a quaternion that is not a unit one,
@@ -19,7 +19,7 @@ clock, and every deadline with it, off; judged against the newest stamp,
 not the extrapolated clock, so a clock estimate gone wrong cannot lock
 out the real telemetry for good) and repeated
 ODOMETRY fixes are dropped and counted in ``rejections``
-(`offboard.flight.rejections`); nothing of the state changes. A vehicle that
+(`offboard.flight.link.rejections`); nothing of the state changes. A vehicle that
 reboots mid-session therefore goes silent to the runner (telemetry lost).
 """
 
@@ -30,14 +30,14 @@ from collections import deque
 
 import numpy as np
 
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_clock import VehicleClockEstimate
 from offboard.flight.position_source import (
     LOCAL_POSITION_STREAM,
     PositionFix,
     PositionFixes,
     odometry_stream,
 )
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_clock import VehicleClockEstimate
 from protocol.codec import Received
 from protocol.enums import MavComponent, MavType
 from protocol.frames import world_from_ned, yaw_world_from_yaw_ned

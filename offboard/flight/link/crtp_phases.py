@@ -30,9 +30,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from offboard.flight.crtp_link import CrtpLink
-from offboard.flight.crtp_telemetry import LOG_BLOCKS, LOG_PERIOD_MS
 from offboard.flight.link import Idle
+from offboard.flight.link.crtp_link import CrtpLink
+from offboard.flight.link.crtp_telemetry import LOG_BLOCKS, LOG_PERIOD_MS
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import Session
 

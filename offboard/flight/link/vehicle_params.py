@@ -3,7 +3,7 @@
 ``--vehicle px4`` takes the thrust at hover and the attitude gains from
 the vehicle (`offboard.vehicle.px4`). Each parameter is asked for by name
 and asked again every `offboard.flight.session.RETRY_S` (0.5 vehicle s)
-until its PARAM_VALUE arrives (`offboard.flight.vehicle_state` keeps the
+until its PARAM_VALUE arrives (`offboard.flight.link.vehicle_state` keeps the
 values heard); what has not been answered within ``timeout_s`` ends the
 flight before anything else is sent, as `Outcome.VEHICLE_PARAMS_FAILED`
 with the names missing and how often they were asked for.
@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 
+from offboard.flight.link.vehicle_link import VehicleLink
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import RETRY_S, Session
-from offboard.flight.vehicle_link import VehicleLink
 
 
 def read_params(

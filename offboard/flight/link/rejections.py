@@ -2,7 +2,7 @@
 
 The codec (`protocol.codec`) already counts frames it cannot decode
 (garbage, truncated, bad CRC, unknown ids, ...). This counts the frames
-that decode but must not be believed (`offboard.flight.vehicle_state`): another
+that decode but must not be believed (`offboard.flight.link.vehicle_state`): another
 system's telemetry, non-finite or out-of-range fields, time stamps far
 from the vehicle's clock, repeated motion-capture fixes. Reasons read
 ``"kind:MESSAGE"``, e.g. ``"non_finite:ATTITUDE"`` or

@@ -1,7 +1,7 @@
 """Motion capture to a Crazyflie: every fix sent as external position (CRTP port 6).
 
 In a motion-capture lab the mocap streams to the offboard computer; the
-runner flies on it (`offboard.flight.mocap_input`) and forwards each fix
+runner flies on it (`offboard.flight.link.mocap_input`) and forwards each fix
 to the vehicle with cflib's ``cf.extpos.send_extpos(x, y, z)``: one CRTP
 packet on the LOCALIZATION port, channel 0, header ``0x6C``, payload x, y,
 z as little-endian float32 (m, world frame, z up; crtp.md section 7). The

@@ -23,7 +23,7 @@ actions, a `VehiclePhases` per link: connect, start (MAVLink: pre-stream,
 OFFBOARD, arm; CRTP: unlock with zero setpoints), finish (disarm; zero
 thrust until the motors stop) and abandon after a fault (NAV_LAND; stop
 streaming and leave it to the Crazyflie's watchdog). Both are chosen from
-the ``--connect`` URL in one place, `offboard.flight.link_choice`.
+the ``--connect`` URL in one place, `offboard.flight.link.link_choice`.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
-from offboard.flight.vehicle_state import VehicleState
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.guidance.step import Setpoint
 
 

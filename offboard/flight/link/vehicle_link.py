@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from offboard.flight.link import LinkKind
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.position_source import PositionFixes
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_state import VehicleState
 from offboard.guidance.step import Setpoint
 from protocol.codec import Codec
 from protocol.enums import MavAutopilot, MavCmd, MavComponent, MavType

@@ -1,13 +1,13 @@
 """Motion capture on a socket of its own: ``offboard fly --mocap udpin:HOST:PORT``.
 
 Over MAVLink the motion capture comes on the vehicle's link (ODOMETRY with
-estimator type MOCAP, `offboard.flight.vehicle_state`). A Crazyflie speaks
+estimator type MOCAP, `offboard.flight.link.vehicle_state`). A Crazyflie speaks
 CRTP, so in a lab the mocap system streams to the offboard computer
 instead: the same ODOMETRY, on the UDP endpoint ``--mocap`` names (the
 emulator's ``sitl --mocap-out``). `MocapInput` reads it and
 
 - forwards every accepted fix at once to the vehicle as external position
-  (`offboard.flight.extpos_forward`), from its reader thread, at the mocap's
+  (`offboard.flight.link.extpos_forward`), from its reader thread, at the mocap's
   rate; and
 - hands the fixes to the tick thread (`receive`, a session receiver), which
   offers them to the vehicle state's `PositionFixes` as the mocap stream
@@ -34,9 +34,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from offboard.flight.link.vehicle_link import OWN_COMPID, OWN_SYSID
+from offboard.flight.link.vehicle_state import (
+    MAX_POSITION_M,
+    MAX_STAMP_JUMP_S,
+    VehicleState,
+)
 from offboard.flight.position_source import MOCAP_STREAM, PositionFix
-from offboard.flight.vehicle_link import OWN_COMPID, OWN_SYSID
-from offboard.flight.vehicle_state import MAX_POSITION_M, MAX_STAMP_JUMP_S, VehicleState
 from protocol.codec import Codec, Received
 from protocol.enums import EstimatorType
 from protocol.errors import ProtocolError

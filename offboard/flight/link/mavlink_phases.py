@@ -22,9 +22,9 @@ import time
 from collections.abc import Callable
 
 from offboard.flight.link import Idle
+from offboard.flight.link.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import RETRY_S, Session, SetpointSource
-from offboard.flight.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
 from offboard.guidance.step import Setpoint
 from protocol.enums import MavCmd
 

@@ -1,7 +1,7 @@
 """The one place the ``--connect`` URL picks the link: MAVLink or CRTP.
 
 - ``udpin:HOST:PORT`` / ``udpout:HOST:PORT``: MAVLink
-  (`offboard.flight.vehicle_link`, ``protocol.link``'s strict form);
+  (`offboard.flight.link.vehicle_link`, ``protocol.link``'s strict form);
 - ``udp://HOST:PORT``: CRTP over cflib's UDP driver (a simulator: this
   project's ``sitl --crtp``, CrazySim), one packet per datagram;
 - ``radio://DEV/CHANNEL/RATE[/ADDRESS]``: CRTP over a Crazyradio (DEV a
@@ -25,15 +25,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from offboard.flight.config import FlyConfig
-from offboard.flight.crtp_link import CrtpLink
-from offboard.flight.crtp_phases import CrtpPhases
 from offboard.flight.link import Link, LinkKind, VehiclePhases
-from offboard.flight.mavlink_phases import MavlinkPhases
-from offboard.flight.mocap_input import MocapInput, check_mocap_url
+from offboard.flight.link.crtp_link import CrtpLink
+from offboard.flight.link.crtp_phases import CrtpPhases
+from offboard.flight.link.mavlink_phases import MavlinkPhases
+from offboard.flight.link.mocap_input import MocapInput, check_mocap_url
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_link import VehicleLink
 from offboard.flight.position_source import PositionFixes, PositionSource
-from offboard.flight.rejections import Rejections
 from offboard.flight.session import Session
-from offboard.flight.vehicle_link import VehicleLink
 from offboard.vehicle.px4 import PX4
 from protocol.errors import ProtocolError
 from protocol.link import parse_udp_url

@@ -1,7 +1,7 @@
 """A Crazyflie's log blocks as the vehicle's state: clock, attitude, fixes, landed.
 
 Over CRTP the runner logs two blocks at 100 Hz (`LOG_BLOCKS`, cflib
-``LogConfig`` objects started by `offboard.flight.crtp_link`):
+``LogConfig`` objects started by `offboard.flight.link.crtp_link`):
 
 - ``estimate``: ``stateEstimate.x/.y/.z/.vx/.vy/.vz`` (m, m/s, world z up):
   the vehicle's own estimate, the position source over CRTP (its stream
@@ -22,7 +22,7 @@ or within `LANDED_HEIGHT_M` of the ground and not moving vertically; the
 ground is where the vehicle last rested with its motors off (0 until then,
 the flight plan's assumption for a start in the air).
 
-Refused as over MAVLink (`offboard.flight.vehicle_state`), counted in
+Refused as over MAVLink (`offboard.flight.link.vehicle_state`), counted in
 ``rejections`` and changing nothing: non-finite values, positions or
 velocities out of range, stamps far from the newest one, a fix not newer
 than the last.
@@ -36,14 +36,14 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from offboard.flight.position_source import PositionFix
-from offboard.flight.vehicle_state import (
+from offboard.flight.link.vehicle_state import (
     MAX_CLOCK_RATE,
     MAX_POSITION_M,
     MAX_SPEED_M_S,
     MAX_STAMP_JUMP_S,
     VehicleState,
 )
+from offboard.flight.position_source import PositionFix
 from protocol.crtp.payloads import TIMESTAMP_MODULO
 from protocol.frames import q_ned_frd_from_q_world_flu
 from protocol.quaternion import q_from_euler_zyx

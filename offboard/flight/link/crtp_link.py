@@ -5,20 +5,20 @@ threads (the driver's receive thread, the incoming-packet handler, the
 parameter updater, the 10 Hz latency ping) and calls back on them; every
 callback here only puts a tuple on a thread-safe queue (or a deque), never
 sleeps, never touches the vehicle's state. `receive` (the tick thread)
-takes them into the `VehicleState` (`offboard.flight.crtp_telemetry`),
+takes them into the `VehicleState` (`offboard.flight.link.crtp_telemetry`),
 the connection's progress and the packet log.
 
-- **Connect** (`open`, then the phases wait, `offboard.flight.crtp_phases`):
+- **Connect** (`open`, then the phases wait, `offboard.flight.link.crtp_phases`):
   ``cf.open_link(uri)`` returns at once; cflib's ``connected`` (TOCs read)
   and ``fully_connected`` (every parameter read) follow, or
   ``connection_failed`` (nothing listens: ECONNREFUSED at once; no
   Crazyradio). cflib has no deadline of its own over UDP: a vehicle that
   never answers is the phases' ``no_vehicle``.
 - **Logs** (`start_logs`): the two 100 Hz ``LogConfig`` objects of
-  `offboard.flight.crtp_telemetry.LOG_BLOCKS`; a variable missing from the
+  `offboard.flight.link.crtp_telemetry.LOG_BLOCKS`; a variable missing from the
   vehicle's TOC is a ValueError naming it.
 - **Setpoints** (`send_setpoint`): ``cf.commander.send_setpoint`` with
-  `offboard.flight.legacy_setpoint.cflib_setpoint` of the guidance setpoint
+  `offboard.flight.link.legacy_setpoint.cflib_setpoint` of the guidance setpoint
   at the vehicle's yaw; one that cannot be converted (not finite) is not
   sent and is counted (``non_finite:setpoint``).
 - **Stray setup answers**: cflib continues its connect sequence (the log
@@ -35,7 +35,7 @@ the connection's progress and the packet log.
   ``packet_sent`` callers, timestamped there, written by the tick thread
   in the CRTP packet log format (`protocol.crtp.packet_log`), flushed at
   least every 0.25 s.
-- **External position** (``extpos``, `offboard.flight.extpos_forward`):
+- **External position** (``extpos``, `offboard.flight.link.extpos_forward`):
   the mocap fixes of ``--mocap`` sent to the vehicle (port 6), in the
   packet log like every other packet.
 - **Close** (`close`): ``cf.close_link()``, which sends one zero setpoint
@@ -59,13 +59,13 @@ from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
 from cflib.crtp.crtpstack import CRTPPacket
 
-from offboard.flight.crtp_telemetry import LOG_BLOCKS, LOG_PERIOD_MS, CrtpTelemetry
-from offboard.flight.extpos_forward import ExtposForward
-from offboard.flight.legacy_setpoint import ZERO, CflibSetpoint, cflib_setpoint
 from offboard.flight.link import LinkKind
+from offboard.flight.link.crtp_telemetry import LOG_BLOCKS, LOG_PERIOD_MS, CrtpTelemetry
+from offboard.flight.link.extpos_forward import ExtposForward
+from offboard.flight.link.legacy_setpoint import ZERO, CflibSetpoint, cflib_setpoint
+from offboard.flight.link.rejections import Rejections
+from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.position_source import PositionFixes
-from offboard.flight.rejections import Rejections
-from offboard.flight.vehicle_state import VehicleState
 from offboard.guidance.step import Setpoint
 from protocol.crtp.packet_log import RECEIVED, SENT, PacketLogWriter
 
@@ -98,7 +98,7 @@ class CrtpLink:
 
     Args:
         uri: a cflib URI (``udp://HOST:PORT``, ``radio://...``), checked by
-            `offboard.flight.link_choice`.
+            `offboard.flight.link.link_choice`.
         rejections: where refused input is counted.
         packet_log: write every packet both ways here, or None.
         positions: the position streams and the choice among them.
