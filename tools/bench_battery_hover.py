@@ -32,6 +32,7 @@ from offboard.demo.sitl_process import stop_sitl
 from offboard.flight.config import FlyConfig
 from offboard.flight.position_source import PositionSource
 from offboard.flight.runner import Runner
+from offboard.flight.summary import FlightSummary
 from sitl.physics.battery import open_circuit_v
 from sitl.profile import load_profile
 
@@ -121,6 +122,58 @@ def voltages(tlog: Path) -> list[tuple[float, float]]:
     return out
 
 
+def watch_hover(runner: Runner) -> dict[str, float]:
+    """What guidance holds at the last tick of the hover, filled as it flies.
+
+    ``integral``: the z integral, m/s^2 (what it still learns: the thrust
+    map's error); ``factor``: the battery's force factor (the cell's
+    state); ``integral_start`` and ``factor_start`` at the hover's first tick.
+    """
+    guidance, seen = runner.guidance, {}
+    inner = guidance.step
+
+    def step(t, ref, est, yaw, battery_v=None):  # noqa: ANN001, ANN202
+        sp = inner(t, ref, est, yaw, battery_v)
+        if ref.segment == "mission":
+            seen.setdefault("integral_start", float(guidance.tracker.integral[2]))
+            seen.setdefault("factor_start", guidance.battery.force_factor())
+            seen["integral"] = float(guidance.tracker.integral[2])
+            seen["factor"] = guidance.battery.force_factor()
+        return sp
+
+    guidance.step = step
+    return seen
+
+
+def fly_draining_hover(
+    hover_s: float, capacity_mah: float, speed: float
+) -> tuple[FlightSummary, dict[str, float], list[float]]:
+    """Fly the hover on a cell of ``capacity_mah`` at ``speed`` x real time.
+
+    Returns the summary, `watch_hover`'s figures and the voltages the
+    vehicle reported (BATTERY_STATUS), V.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        profile = profile_with_capacity(folder, capacity_mah)
+        mission = hover_mission(folder, hover_s)
+        runner = Runner(FlyConfig(mission=str(mission), connect="udpin:127.0.0.1:0",
+                                  thrust_scale=1.05, position=PositionSource.MOCAP,
+                                  profile=PROFILE))  # fmt: skip
+        hover = watch_hover(runner)
+        link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
+        tlog = folder / "sitl.tlog"
+        flags = ["--profile", PROFILE, "--link", link, "--speed", str(speed),
+                 "--start", str(START_M[0]), str(START_M[1]), "0", "--mocap-noise",
+                 "0.001", "--mocap-latency", "0.01", "--tlog", str(tlog)]  # fmt: skip
+        sitl = start_sitl_with(profile, *flags)
+        try:
+            summary = runner.run()
+        finally:
+            stop_sitl(sitl)
+        return summary, hover, [v for _, v in voltages(tlog)]
+
+
 def main() -> None:
     """Fly the hover, print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -129,25 +182,7 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=4.0)
     args = parser.parse_args()
     capacity = capacity_for(args.hover, args.end_v)
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        profile = profile_with_capacity(folder, capacity)
-        mission = hover_mission(folder, args.hover)
-        runner = Runner(FlyConfig(mission=str(mission), connect="udpin:127.0.0.1:0",
-                                  thrust_scale=1.05, position=PositionSource.MOCAP,
-                                  profile=PROFILE))  # fmt: skip
-        link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
-        tlog = folder / "sitl.tlog"
-        flags = ["--profile", PROFILE, "--link", link, "--speed", str(args.speed),
-                 "--start", str(START_M[0]), str(START_M[1]), "0", "--mocap-noise",
-                 "0.001", "--mocap-latency", "0.01", "--tlog", str(tlog)]  # fmt: skip
-        sitl = start_sitl_with(profile, *flags)
-        try:
-            summary = runner.run()
-        finally:
-            stop_sitl(sitl)
-        integral = float(runner.guidance.tracker.integral[2])
-        volts = [v for _, v in voltages(tlog)]
+    summary, hover, volts = fly_draining_hover(args.hover, capacity, args.speed)
     print(f"cell {capacity:.1f} mAh (the profile's 170 shrunk): a {args.hover:g} s "
           f"hover drains it to {args.end_v:g} V under load; SITL at {args.speed:g}x, "
           "realistic, mocap 1 mm / 10 ms, thrust map +5 %")  # fmt: skip
@@ -158,8 +193,11 @@ def main() -> None:
     if volts:
         print(f"battery: {max(volts):.3f} V at its highest, {volts[-1]:.3f} V "
               f"at the end (lowest {min(volts):.3f} V)")  # fmt: skip
-    print(f"thrust efficiency learned at the end (z integral): {integral:.2f} m/s^2 "
-          f"= {100 * integral / 9.81:.1f} % of g")  # fmt: skip
+    if hover:
+        integral, factor = hover["integral"], hover["factor"]
+        print(f"z integral {hover['integral_start']:+.2f} m/s^2 at the hover's "
+              f"start, {integral:+.2f} ({100 * integral / 9.81:+.1f} % of g) at its "
+              f"end; battery factor (V_ref / V)^2 {factor:.3f} at the end")  # fmt: skip
     print("target: the hover within 2 cm throughout")
 
 

@@ -45,6 +45,7 @@ once the vehicle is heard, a listening link talks to its address only.
 from __future__ import annotations
 
 import gc
+import math
 import threading
 from collections.abc import Callable
 
@@ -193,6 +194,7 @@ class Runner:
         self._takeover = False
         self._flight_t0 = 0.0
         self._lifted_off = True  # until a take-off from the ground begins
+        self._lift_off_t = -math.inf  # vehicle s
         self._lift_wait_t0 = 0.0
         self._next_progress = 0.0
         self._flown: Mission | None = None
@@ -240,6 +242,7 @@ class Runner:
             lag_s=lead_lags(vehicle), gains=vehicle_gains(vehicle),
             rotor_radius_m=vehicle.rotor_radius_m,
             rotor_height_m=vehicle.rotor_height_m,
+            battery_reference_v=vehicle.battery_reference_v,
         )  # fmt: skip
 
     def _vehicle_label(self) -> str:
@@ -540,11 +543,23 @@ class Runner:
         ref = self.flight.reference(ft, self.ff_lead_s, self.ff_lead_z_s)
         est = self.session.estimate(t)
         yaw = self.session.yaw()
-        sp = self.guidance.step(t, ref, est, yaw)
+        sp = self.guidance.step(t, ref, est, yaw, self._battery_in_flight())
         if ref.segment == "touchdown" and self.state.landed:
             sp = self.guidance.idle(yaw)
         self._account(ft, ref, est, sp)
         return sp
+
+    def _battery_in_flight(self) -> float | None:
+        """The cell's voltage if heard since lift-off, V, else None.
+
+        A cell at rest reads some 0.2 V above its voltage under the hover's
+        load: guidance compensates the battery from the first voltage heard
+        in the air (`offboard.guidance.battery_sag`).
+        """
+        heard = self.state.battery_t
+        if not self._lifted_off or heard is None or heard < self._lift_off_t:
+            return None
+        return self.state.battery_v
 
     def _wait_for_lift_off(self, t: float) -> None:
         """A take-off starts when the vehicle leaves the ground.
@@ -566,7 +581,7 @@ class Runner:
         if height < LIFT_OFF_M and waited < LIFT_OFF_WAIT_S:
             self.guidance.spool_up(t, SPOOL_RATE_M_S3)
             return
-        self._lifted_off = True
+        self._lifted_off, self._lift_off_t = True, t
         if self.replanning is not None:
             self.replanning.flight_t0 = t
         self.progress(f"lift-off after {waited:.2f} s")

@@ -74,7 +74,8 @@ def hold_current_state(
             )
         est = session.estimate(t)
         ref = Reference(est.position_world, est.velocity_world, hover_u, "takeover")
-        return guidance.step(t, ref, est, session.yaw())
+        battery_v = session.vehicle.state.battery_v
+        return guidance.step(t, ref, est, session.yaw(), battery_v)
 
     return hold
 

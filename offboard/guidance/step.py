@@ -19,6 +19,7 @@ import numpy as np
 
 from offboard.flight_plan import Reference
 from offboard.guidance.attitude import AttitudeCommander, YawMode
+from offboard.guidance.battery_sag import BatterySag
 from offboard.guidance.estimation import Estimate
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.guidance.vehicle_compensation import (
@@ -79,6 +80,9 @@ class Guidance:
         rotor_radius_m, rotor_height_m: its rotors' radius and their height
             above the ground when landed, m (`ground_effect_gain`; radius 0:
             no ground effect), once `ground_z_world` is known.
+        battery_reference_v: the cell's voltage under load at which the
+            thrust model holds, V, for a vehicle that does not compensate
+            its battery (`offboard.guidance.battery_sag`); 0: it does.
     """
 
     def __init__(
@@ -94,6 +98,7 @@ class Guidance:
         lag_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
         rotor_radius_m: float = 0.0,
         rotor_height_m: float = 0.0,
+        battery_reference_v: float = 0.0,
     ):
         self.limits = limits
         self.thrust_model = thrust_model
@@ -105,14 +110,26 @@ class Guidance:
         self.lean = EstimatorLean(tilt_correction_per_s, drag_per_s[:2])
         self.rotor_radius_m = rotor_radius_m
         self.rotor_height_m = rotor_height_m
+        self.battery = BatterySag(battery_reference_v)
+        self._spooled = False  # the z integral was raised on the ground
         self.ground_z_world: float | None = None
         """The ground's height, world, m (None: unknown, no ground effect)."""
         self._yaw_mode = yaw_mode
         self._yaw_hold = yaw_hold
         self._attitude: AttitudeCommander | None = None
 
-    def step(self, t: float, ref: Reference, est: Estimate, yaw: float) -> Setpoint:
+    def step(
+        self,
+        t: float,
+        ref: Reference,
+        est: Estimate,
+        yaw: float,
+        battery_v: float | None = None,
+    ) -> Setpoint:
         """The setpoint at vehicle time ``t`` for the vehicle's yaw ``yaw`` (rad).
+
+        ``battery_v``: the cell's voltage as last reported, V (None: not
+        known), for a vehicle that does not compensate its battery.
 
         With ``adaptive_thrust`` the z integral is read as a thrust efficiency:
         a vehicle that needs ``g + i_z`` to hover makes ``g / (g + i_z)`` of
@@ -125,6 +142,7 @@ class Guidance:
         the direction sent is corrected for the onboard estimator's lean
         (`offboard.guidance.vehicle_compensation`).
         """
+        self._take_battery(t, battery_v)
         u_ff = drag_feedforward(ref.u, ref.velocity, self.drag_per_s)
         cmd = self.tracker.update(
             t, ref.position, ref.velocity, u_ff, est.position_world, est.velocity_world
@@ -145,6 +163,7 @@ class Guidance:
         u = self.lean.correct(t, u, est.velocity_world)
         att = self._attitude.command(u, yaw, ref.velocity)
         scale /= self._ground_gain(float(est.position_world[2]))
+        scale *= self.battery.force_factor()
         return Setpoint(
             q_ned_frd=att.q_ned_frd,
             thrust=self.thrust_model.normalized_from_force(att.thrust_n * scale),
@@ -154,6 +173,23 @@ class Guidance:
             e_pos=cmd.e_pos,
             saturated=cmd.saturated,
         )
+
+    def _take_battery(self, t: float, battery_v: float | None) -> None:
+        """Follow the cell's voltage; hand over what the integral learned of it.
+
+        The first voltage believed after a spool-up on the ground: the z
+        integral found the thrust efficiency at that cell's charge, so it is
+        shifted to keep the same force with the battery's factor now in the
+        command (else both would count the cell's state and the height jump).
+        """
+        if not self.battery.update(t, battery_v) or not self._spooled:
+            return
+        if not self.adaptive_thrust:
+            return
+        i_z = float(self.tracker.integral[2])
+        k = self.battery.force_factor()
+        shifted = (GRAVITY_M_S2 + i_z) / k - GRAVITY_M_S2
+        self.tracker.shift_integral(np.array([0.0, 0.0, shifted - i_z]))
 
     def set_gains(self, gains: TrackingGains) -> None:
         """Fly with ``gains`` from now on; the tracker starts over.
@@ -173,6 +209,7 @@ class Guidance:
             rate_m_s3: how fast, m/s^2 per s of time since the previous call.
         """
         self.tracker.raise_integral(t, np.array([0.0, 0.0, rate_m_s3]))
+        self._spooled = True
 
     def _ground_gain(self, z_world: float) -> float:
         """The ground effect's thrust gain at height ``z_world`` (1: none known)."""

@@ -307,6 +307,15 @@ class TrackingController:
         self._t_prev = None
         self._lead.reset()
 
+    def shift_integral(self, delta: ArrayLike) -> None:
+        """Add ``delta`` (m/s^2, world, (3,)) to the integral, within its limit.
+
+        A bumpless hand-over: a model term taking over what the integral had
+        learned (`Guidance.step`, the battery's first voltage in flight).
+        """
+        limit = self._gains.integral_limit
+        self._integral = np.clip(self._integral + _vec3(delta, "delta"), -limit, limit)
+
     def raise_integral(self, t: float, rate: ArrayLike) -> None:
         """Raise the integral at ``rate`` (m/s^2 per s, world, (3,)), to its limit.
 

@@ -14,6 +14,7 @@ The format (``docs/vehicles.md``; the shipped ``offboard/vehicle/shipped``)::
     rotor_radius_m = 0.023         # optional, m: for the ground effect (0: none)
     rotor_height_m = 0.02          # optional, m: rotor plane above the ground, landed
     thrust_uncertainty = 0.05      # optional, share: how much weaker it may fly (0)
+    battery_reference_v = 3.98     # optional, V: uncompensated, thrust ~ (V/this)^2
 
     [thrust]
     model = "map"                  # a fitted thrust map ...
@@ -41,7 +42,8 @@ from protocol.frames import GRAVITY_M_S2
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "mass_kg", "thrust_min_n", "thrust_max_n")
     + ("attitude_lag_s", "thrust", "drag_per_s", "tilt_correction_per_s")
-    + ("thrust_lag_s", "rotor_radius_m", "rotor_height_m", "thrust_uncertainty"),
+    + ("thrust_lag_s", "rotor_radius_m", "rotor_height_m", "thrust_uncertainty")
+    + ("battery_reference_v",),
     "map": ("model", "map"),
     "linear": ("model", "hover_fraction"),
 }
@@ -135,6 +137,9 @@ def vehicle_from_dict(doc: dict[str, Any], folder: Path, source: str) -> Vehicle
         rotor_height_m=root.number("rotor_height_m", low=0.0, unit="m", default=0.0),
         thrust_uncertainty=root.number(
             "thrust_uncertainty", low=0.0, high=0.49, default=0.0
+        ),
+        battery_reference_v=root.number(
+            "battery_reference_v", low=0.0, high=60.0, unit="V", default=0.0
         ),
     )
 

@@ -66,6 +66,11 @@ class VehicleModel:
         thrust_uncertainty: how much weaker than its thrust model it may
             be in flight, a share of the thrust (a thrust-map error, a cell
             that sags): the flight plans that much below its thrust_max_n.
+        battery_reference_v: for a vehicle that does not compensate its
+            battery (its thrust per command goes as ``(V / this)^2``), the
+            cell's voltage under load at which its thrust model holds, V;
+            0: it compensates, or nothing is known
+            (`offboard.guidance.battery_sag`).
     """
 
     name: str
@@ -82,6 +87,7 @@ class VehicleModel:
     rotor_radius_m: float = 0.0
     rotor_height_m: float = 0.0
     thrust_uncertainty: float = 0.0
+    battery_reference_v: float = 0.0
 
     def __post_init__(self) -> None:
         checks = [
@@ -109,6 +115,9 @@ class VehicleModel:
              "rotor_height_m", self.rotor_height_m, "a height >= 0 m"),
             (0 <= self.thrust_uncertainty < 0.5, "thrust_uncertainty",
              self.thrust_uncertainty, "a share of the thrust in [0, 0.5)"),
+            (math.isfinite(self.battery_reference_v)
+             and self.battery_reference_v >= 0, "battery_reference_v",
+             self.battery_reference_v, "a voltage >= 0 V"),
         ]  # fmt: skip
         for ok, key, value, expected in checks:
             if not ok:

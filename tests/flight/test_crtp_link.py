@@ -100,7 +100,7 @@ def test_attitude_in_the_firmwares_signs(link):
     up = math.radians(10)
     np.testing.assert_allclose(nose, [0.0, math.cos(up), math.sin(up)], atol=1e-9)
     assert state.armed  # motors running
-    assert link.telemetry.battery_v == pytest.approx(3.9)
+    assert link.state.battery_v == pytest.approx(3.9)
 
 
 def test_landed_from_the_motors_and_the_estimate(link):

@@ -160,6 +160,8 @@ def shipped_path() -> Path:
          "[thrust].hover_fraction = 1: expected a known key of [thrust]: map, model"),
         ("[thrust]", "[thrust_model]", "thrust_model = "),
         ("name = ", "name = 3 #", "name = 3: expected a non-empty string"),
+        ("mass_kg = 0.8", "mass_kg = 0.8\nbattery_reference_v = -3.7",
+         "battery_reference_v = -3.7: expected a number in [0.0, 60.0] V"),
     ],
 )  # fmt: skip
 def test_mistakes_name_the_file_the_key_the_value_and_the_expectation(
@@ -177,3 +179,15 @@ def test_unknown_vehicles_and_broken_files():
         load_vehicle("cf3")
     with pytest.raises(VehicleError, match="expected valid TOML"):
         load_vehicle(Path(__file__))  # a file, but no TOML
+
+
+def test_the_battery_reference_is_the_emulated_vehicles():
+    """The reference voltage is the one the emulator's thrust scales from.
+
+    cf1-2014 does not compensate its cell; cf21's firmware does: none.
+    """
+    assert load_vehicle("cf1-2014").battery_reference_v == (
+        load_profile("cf1-2014").realism.battery.map_reference_v
+    )
+    assert load_profile("cf21").realism.compensation is not None
+    assert load_vehicle("cf21").battery_reference_v == 0.0

@@ -106,7 +106,7 @@ class CrtpPhases:
         Raises:
             FlightEnded: PREFLIGHT_FAILED (battery low), or a fault.
         """
-        vbat = self.link.telemetry.battery_v
+        vbat = self.link.state.battery_v
         if vbat is not None and vbat < MIN_BATTERY_V:
             raise FlightEnded(
                 Outcome.PREFLIGHT_FAILED,

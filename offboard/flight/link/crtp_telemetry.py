@@ -107,7 +107,6 @@ class CrtpTelemetry:
         wall: the wall clock, s (tests pass their own).
 
     Attributes:
-        battery_v: ``pm.vbat`` last heard, V (None before).
         thrust: ``stabilizer.thrust`` last heard, counts (None before).
         ground_z: where the vehicle last rested with its motors off, m.
         samples: accepted samples per block.
@@ -118,7 +117,6 @@ class CrtpTelemetry:
         self._wall = wall
         self._log_clock = LogClock()
         self._newest: tuple[float, float] | None = None  # (wall s, vehicle s)
-        self.battery_v: float | None = None
         self.thrust: float | None = None
         self.ground_z: float | None = None
         self.samples: dict[str, int] = dict.fromkeys(LOG_BLOCKS, 0)
@@ -189,7 +187,7 @@ class CrtpTelemetry:
                                    yaw_world)  # fmt: skip
         state.yaw_world = math.atan2(math.sin(yaw_world), math.cos(yaw_world))
         state.q_ned_frd = q_ned_frd_from_q_world_flu(q_world)
-        self.thrust, self.battery_v = thrust, vbat
+        self.thrust, state.battery_v, state.battery_t = thrust, vbat, t
         state.armed = thrust > 0
         self._update_landed()
         return True

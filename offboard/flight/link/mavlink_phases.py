@@ -3,9 +3,12 @@
 - connect: the companion computer's heartbeat every second (a ``udpout``
   link must speak first) until the vehicle is heard and its clock synced,
   within ``connect_timeout_s`` wall s (NO_VEHICLE); then the link listens
-  to the vehicle's address only, and its round trip is measured (TIMESYNC,
-  up to `ROUND_TRIP_WAIT_S`; a vehicle that does not answer flies on the
-  lab's figure, `offboard.guidance.gain_design.loop_delay_s`);
+  to the vehicle's address only, SYS_STATUS is asked for every
+  `BATTERY_INTERVAL_S` (its battery voltage: guidance compensates a cell the
+  vehicle does not, `offboard.guidance.battery_sag`; a vehicle that refuses
+  keeps its own rate) and its round trip is measured (TIMESYNC, up to
+  `ROUND_TRIP_WAIT_S`; a vehicle that does not answer flies on the lab's
+  figure, `offboard.guidance.gain_design.loop_delay_s`);
 - start: idle setpoints for ``prestream_s``, OFFBOARD requested (retried
   every `RETRY_S`, OFFBOARD_REJECTED), armed (ARM_REJECTED);
 - finish: disarmed (DISARM_FAILED);
@@ -26,12 +29,14 @@ from offboard.flight.link.vehicle_link import SET_MODE_OFFBOARD, VehicleLink
 from offboard.flight.outcome import FlightEnded, Outcome
 from offboard.flight.session import RETRY_S, Session, SetpointSource
 from offboard.guidance.step import Setpoint
-from protocol.enums import MavCmd
+from protocol.enums import MavCmd, MavMessageId
 
 HEARTBEAT_WHILE_CONNECTING_S = 1.0
 """Wall s between two heartbeats while the vehicle is not heard yet."""
 ROUND_TRIP_WAIT_S = 1.0
 """Vehicle s the connection waits for the link's round trip to be measured."""
+BATTERY_INTERVAL_S = 0.1
+"""SYS_STATUS's period asked for, vehicle s (PX4's default on a GCS link: 1 s)."""
 
 
 def command_until(
@@ -95,6 +100,10 @@ class MavlinkPhases:
             self.session.receive(0.05)
         self.link.pin_vehicle()
         self.progress(f"connected to system {state.system_id}")
+        interval_us = BATTERY_INTERVAL_S * 1e6
+        self.link.send_command(
+            MavCmd.SET_MESSAGE_INTERVAL, (float(MavMessageId.SYS_STATUS), interval_us)
+        )
         measured = lambda t: self.link.round_trip_s() is not None  # noqa: E731
         self.session.tick_until(measured, ROUND_TRIP_WAIT_S, None, "")
 

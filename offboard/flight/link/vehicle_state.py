@@ -1,7 +1,7 @@
 """What the guidance process knows of the vehicle, from its telemetry.
 
 Pure bookkeeping over decoded MAVLink (``protocol``): the vehicle's
-heartbeat (armed, PX4 mode), landed state, attitude (yaw), its own
+heartbeat (armed, PX4 mode), landed state, battery voltage, attitude (yaw), its own
 position estimate, position fixes of every stream (motion capture as
 ODOMETRY with the MOCAP estimator type, the vehicle's own estimate as
 LOCAL_POSITION_NED or ODOMETRY of another estimator), kept and chosen
@@ -51,6 +51,7 @@ from protocol.messages import (
     Odometry,
     ParamValue,
     StatusText,
+    SysStatus,
 )
 from protocol.modes import BaseMode, LandedState, mode_name
 
@@ -64,6 +65,8 @@ MAX_POSITION_M = 1000.0
 """Largest believable position coordinate, m (anything further is corrupt)."""
 MAX_SPEED_M_S = 100.0
 """Largest believable velocity component, m/s."""
+MAX_BATTERY_V = 60.0
+"""Largest believable battery voltage, V (a 14S pack is 58.8 V full)."""
 IDENTIFY_AFTER = 20
 """Telemetry messages (besides a heartbeat) a system must send to be taken
 for the vehicle (0.2 s of a PX4 stream)."""
@@ -101,6 +104,10 @@ class VehicleState:
         self.q_ned_frd: np.ndarray | None = None
         self.position_world: np.ndarray | None = None
         self.velocity_world: np.ndarray | None = None
+        self.battery_v: float | None = None
+        """The battery's voltage as last reported, V (None: not yet, or unknown)."""
+        self.battery_t: float | None = None
+        """When ``battery_v`` was heard, vehicle s (SYS_STATUS carries no stamp)."""
         self.last_heartbeat_wall: float | None = None
         self.last_telemetry_t: float | None = None
         self.acks: deque[CommandAck] = deque(maxlen=MAX_QUEUED)
@@ -242,6 +249,17 @@ class VehicleState:
         if msg.landed_state in (LandedState.ON_GROUND, LandedState.IN_AIR):
             self.landed = msg.landed_state == LandedState.ON_GROUND
 
+    def _sys_status(self, rx: Received, wall: float) -> None:
+        v = rx.message.voltage_battery_v  # type: ignore[union-attr]
+        if math.isnan(v):  # the vehicle does not know its voltage
+            return
+        if not 0.0 < v <= MAX_BATTERY_V:
+            self._reject(rx, "out_of_range", f"voltage_battery {v} V")
+            return
+        self.battery_v = float(v)
+        clock = self.clock
+        self.battery_t = clock.now() if clock.synced else self.last_telemetry_t
+
     def _ack(self, rx: Received, wall: float) -> None:
         self.acks.append(rx.message)  # type: ignore[arg-type]
 
@@ -265,6 +283,7 @@ class VehicleState:
         LocalPositionNed: _local_position,
         Odometry: _odometry,
         ExtendedSysState: _extended,
+        SysStatus: _sys_status,
         CommandAck: _ack,
         StatusText: _text,
         ParamValue: _param,
