@@ -97,7 +97,7 @@ def test_the_first_voltage_after_a_spool_up_keeps_the_force():
 
 
 def fly_draining_hover(reference_v: float) -> tuple[float, float]:
-    """A point mass under a cell draining 4.10 -> 3.50 V over 60 s, hovering.
+    """A point mass under a cell draining 4.10 -> 3.50 V over 60 s, hovering at 50 Hz.
 
     The vehicle makes the map's force times (V / 3.98)^2 (the 2014 firmware
     sends a duty cycle). Returns (the largest height error after the first
@@ -106,13 +106,13 @@ def fly_draining_hover(reference_v: float) -> tuple[float, float]:
     vehicle = offboard.load_mission("table_4_2").vehicle
     tmap = load_thrust_map("cf1-2014")
     guidance = Guidance(vehicle, tmap, battery_reference_v=reference_v)
-    dt = 0.01
+    dt = 0.02
     pos, vel = np.array([0.0, 0.0, 1.0]), np.zeros(3)
     errors, integral = [], []
-    for k in range(6000):
+    for k in range(3000):
         t = k * dt
         volts = 4.10 - 0.6 * t / 60.0
-        reported = round(volts, 2) if k % 100 == 0 else None  # 1 Hz, 10 mV steps
+        reported = round(volts, 2) if k % 50 == 0 else None  # 1 Hz, 10 mV steps
         ref, _ = _hover(t)
         sp = guidance.step(t, ref, estimate(t, pos, vel), 0.0, reported)
         force = tmap.force_from_command(sp.thrust * 60000) * (volts / REF_V) ** 2
