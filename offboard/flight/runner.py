@@ -45,7 +45,6 @@ once the vehicle is heard, a listening link talks to its address only.
 from __future__ import annotations
 
 import gc
-import math
 import threading
 from collections.abc import Callable
 
@@ -53,7 +52,8 @@ import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.flight_metadata import mission_source, mission_text, vehicle_info
-from offboard.flight.landing import LandingWorker
+from offboard.flight.landing import LandingWorker, interrupt_landing
+from offboard.flight.lift_off import LiftOff
 from offboard.flight.link.link_choice import (
     open_mocap_input,
     open_vehicle_link,
@@ -104,18 +104,6 @@ from protocol.codec import Codec
 from protocol.link import UdpLink
 
 _OR_PX4 = f", or {PX4} (read from the vehicle)"
-LIFT_OFF_M = 0.005
-"""The estimate this far above the ground (m) is a lift-off ..."""
-LIFT_OFF_WAIT_S = 2.0
-"""... waited for at most this long, vehicle s ..."""
-SPOOL_RATE_M_S3 = 2.0
-"""... while the thrust efficiency rises at this rate, m/s^2 per s (20 % of
-gravity in a second)."""
-LANDING_LEAD_S = 0.5
-"""A Ctrl-C landing starts this far ahead on the plan, vehicle s, ..."""
-LANDING_WALL_S = 0.3
-"""... or this much wall time ahead, if longer (an accelerated vehicle clock,
-a loaded machine: its planning takes tens of ms of wall time)."""
 """What else ``--vehicle`` takes, for the message of an unknown one."""
 PROGRESS_S = 0.5
 """Flight-time interval of the progress lines, s."""
@@ -193,9 +181,7 @@ class Runner:
         self._landing = False
         self._takeover = False
         self._flight_t0 = 0.0
-        self._lifted_off = True  # until a take-off from the ground begins
-        self._lift_off_t = -math.inf  # vehicle s
-        self._lift_wait_t0 = 0.0
+        self._lift_off = LiftOff()
         self._next_progress = 0.0
         self._flown: Mission | None = None
         self._planned: FlownPlan | None = None  # plan_mission's, once planned
@@ -496,8 +482,7 @@ class Runner:
         assert self.flight is not None
         first = self.flight.segments[0]
         if first.name == "takeoff" and first.plan is not None:
-            self._lifted_off = False
-            self._lift_wait_t0 = self.session.now()
+            self._lift_off.begin(self.session.now())
             self.guidance.ground_z_world = float(first.plan.position[0, 2])
             if self.state.q_ned_frd is not None:  # its bias, on level ground
                 tilt = tilt_world_from_q_ned_frd(self.state.q_ned_frd)
@@ -543,45 +528,23 @@ class Runner:
         ref = self.flight.reference(ft, self.ff_lead_s, self.ff_lead_z_s)
         est = self.session.estimate(t)
         yaw = self.session.yaw()
-        sp = self.guidance.step(t, ref, est, yaw, self._battery_in_flight())
+        battery_v = self._lift_off.battery_v(self.state)
+        sp = self.guidance.step(t, ref, est, yaw, battery_v)
         if ref.segment == "touchdown" and self.state.landed:
             sp = self.guidance.idle(yaw)
         self._account(ft, ref, est, sp)
         return sp
 
-    def _battery_in_flight(self) -> float | None:
-        """The cell's voltage if heard since lift-off, V, else None.
-
-        A cell at rest reads some 0.2 V above its voltage under the hover's
-        load: guidance compensates the battery from the first voltage heard
-        in the air (`offboard.guidance.battery_sag`).
-        """
-        heard = self.state.battery_t
-        if not self._lifted_off or heard is None or heard < self._lift_off_t:
-            return None
-        return self.state.battery_v
-
     def _wait_for_lift_off(self, t: float) -> None:
-        """A take-off starts when the vehicle leaves the ground.
-
-        Until the estimate is `LIFT_OFF_M` above the ground, the take-off
-        plan waits at its start (the flight clock is held) while the thrust
-        efficiency (the z integral) rises at `SPOOL_RATE_M_S3`: a vehicle
-        weaker than its thrust model (a thrust-map error, a tired cell)
-        lifts off at its own hover thrust, and the plan then starts with
-        that thrust learned (it otherwise climbed away from a vehicle still
-        on the ground: 5 cm behind at 0.5 s). At most `LIFT_OFF_WAIT_S`.
-        """
-        if self._lifted_off:
+        """Hold the flight clock until lift-off (`offboard.flight.lift_off`)."""
+        if self._lift_off.lifted:
             return
-        ground = self.guidance.ground_z_world
-        height = self.session.estimate(t).position_world[2] - (ground or 0.0)
-        waited = t - self._lift_wait_t0
         self._flight_t0 = t  # the plan waits at its start; it starts at lift-off
-        if height < LIFT_OFF_M and waited < LIFT_OFF_WAIT_S:
-            self.guidance.spool_up(t, SPOOL_RATE_M_S3)
+        ground = self.guidance.ground_z_world or 0.0
+        height = self.session.estimate(t).position_world[2] - ground
+        waited = self._lift_off.step(t, height, self.guidance)
+        if waited is None:
             return
-        self._lifted_off, self._lift_off_t = True, t
         if self.replanning is not None:
             self.replanning.flight_t0 = t
         self.progress(f"lift-off after {waited:.2f} s")
@@ -603,34 +566,15 @@ class Runner:
                 self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
     def _land_now(self, t: float) -> None:
-        """Ctrl-C in flight: plan a landing, then fly it.
-
-        The landing is planned in a worker thread (`LandingWorker`) while
-        the current plan is flown on, from the reference state
-        ``LANDING_LEAD_S`` ahead, and starts there: the vehicle flies on
-        along the plan while the landing is planned, so the landing starts
-        where it will be, not where it was (planned from the state at the
-        key press, a landing began up to 0.2 m behind a moving vehicle). A
-        landing that cannot be planned ends the flight, and the vehicle's
-        own failsafe lands it.
-        """
-        worker = self._landing_worker
-        if not worker.started:
-            assert self.flight is not None
-            lead = max(LANDING_LEAD_S, LANDING_WALL_S * self.state.clock.rate)
-            ft = t - self._flight_t0 + lead  # where the plan will be
-            ahead = self.flight.reference(ft)
+        """Ctrl-C in flight: plan a landing, then fly it (`interrupt_landing`)."""
+        assert self.flight is not None
+        if not self._landing_worker.started:
             self.progress("interrupted: landing")
-            worker.start(ahead.position, ahead.velocity, ft)
+        ft, rate = t - self._flight_t0, self.state.clock.rate
+        landing = interrupt_landing(self._landing_worker, self.flight, ft, rate)
+        if landing is None:
             return
-        if not worker.done:
-            return
-        if worker.flight is None:
-            raise FlightEnded(Outcome.PLAN_INFEASIBLE, f"landing: {worker.error}")
-        if t - self._flight_t0 < worker.flight.segments[0].start_t:
-            return  # not there yet: the current plan leads to its start
-        self.flight = worker.flight
-        self._landing = True
+        self.flight, self._landing = landing, True
         if self.recorder is not None:
             self.recorder.log_flight_plan(self.flight, self._flight_t0)
 
