@@ -18,7 +18,8 @@ telemetry comes at 1-10 Hz and a step of the factor at each sample would
 kick the height; the firmwares that compensate filter theirs too (CF2:
 0.1 s). Voltages outside `PLAUSIBLE` of ``V_ref`` are not believed (a
 sensor fault must not double the thrust): the last good filtered value is
-kept.
+kept. The factor engages `ENGAGE_S` after the first voltage believed, on
+the filtered value of the readings since (not on one reading alone).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ FILTER_S = 0.2
 """Time constant of the voltage's low-pass filter, s."""
 PLAUSIBLE = (0.6, 1.2)
 """The voltages believed, as shares of the reference voltage."""
+ENGAGE_S = 0.5
+"""The factor leaves 1 this long after the first voltage believed, s."""
 
 
 class BatterySag:
@@ -44,12 +47,15 @@ class BatterySag:
         self.voltage_v: float | None = None
         """The filtered voltage, V (None before the first believed sample)."""
         self._t: float | None = None
+        self._first_t: float | None = None
+        self.engaged = False
+        """The factor is in use (`ENGAGE_S` after the first voltage)."""
 
     def update(self, t: float, voltage_v: float | None) -> bool:
         """Take the voltage last reported at vehicle time ``t`` (s); None: none yet.
 
         Returns:
-            True when this is the first voltage believed (the factor leaves 1).
+            True at the update the factor engages (it leaves 1).
         """
         if self.reference_v <= 0.0 or voltage_v is None:
             return False
@@ -59,20 +65,23 @@ class BatterySag:
             and low * self.reference_v <= voltage_v <= high * self.reference_v
         ):
             return False
-        if self.voltage_v is None or self._t is None:
-            self.voltage_v, self._t = voltage_v, t
-            return True
-        a = 1.0 - math.exp(-max(t - self._t, 0.0) / FILTER_S)
-        self.voltage_v += a * (voltage_v - self.voltage_v)
-        self._t = t
-        return False
+        if self.voltage_v is None or self._t is None or self._first_t is None:
+            self.voltage_v, self._t, self._first_t = voltage_v, t, t
+        else:
+            a = 1.0 - math.exp(-max(t - self._t, 0.0) / FILTER_S)
+            self.voltage_v += a * (voltage_v - self.voltage_v)
+            self._t = t
+        if self.engaged or t - self._first_t < ENGAGE_S:
+            return False
+        self.engaged = True
+        return True
 
     def force_factor(self) -> float:
         """What the force asked for is multiplied by before the thrust model.
 
         ``(V_ref / V)^2``: a sagging cell gets a larger command for the same
-        force; 1 without a reference or a voltage.
+        force; 1 without a reference, or before the factor engages.
         """
-        if self.reference_v <= 0.0 or self.voltage_v is None:
+        if not self.engaged or self.voltage_v is None:
             return 1.0
         return (self.reference_v / self.voltage_v) ** 2

@@ -177,14 +177,15 @@ class Guidance:
     def _take_battery(self, t: float, battery_v: float | None) -> None:
         """Follow the cell's voltage; hand over what the integral learned of it.
 
-        The first voltage believed after a spool-up on the ground: the z
-        integral found the thrust efficiency at that cell's charge, so it is
-        shifted to keep the same force with the battery's factor now in the
-        command (else both would count the cell's state and the height jump).
+        When the battery's factor engages after a spool-up on the ground,
+        the z integral has found the thrust efficiency at that cell's charge
+        (the vehicle lifted off at it): it is shifted to keep the same force
+        with the factor now in the command (else both would count the cell's
+        state and the height jump). A flight begun in the air (a takeover)
+        has learned nothing to hand over: the factor simply engages.
         """
-        if not self.battery.update(t, battery_v) or not self._spooled:
-            return
-        if not self.adaptive_thrust:
+        engaged = self.battery.update(t, battery_v)
+        if not (engaged and self._spooled and self.adaptive_thrust):
             return
         i_z = float(self.tracker.integral[2])
         k = self.battery.force_factor()
