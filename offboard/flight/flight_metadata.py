@@ -13,6 +13,7 @@ def vehicle_info(
     gains: TrackingGains | None,
     ff_lead_s: float,
     ff_lead_z_s: float,
+    ff_delay_s: float = 0.0,
 ) -> dict[str, object]:
     """The vehicle flown, for the recording's metadata (SI units, s).
 
@@ -22,6 +23,7 @@ def vehicle_info(
         gains: the tracking gains flown (None with no model).
         ff_lead_s: the horizontal feed-forward lead flown, s.
         ff_lead_z_s: the vertical one, s.
+        ff_delay_s: how far ahead the horizontal one is taken, s.
     """
     if vehicle is None or gains is None:
         return {"name": name}
@@ -32,9 +34,11 @@ def vehicle_info(
     return {"name": v.name, "source": v.source, "mass_kg": v.mass_kg,
             "thrust_min_n": v.thrust_min_n, "thrust_max_n": v.thrust_max_n,
             "thrust": thrust, "attitude_lag_s": v.attitude_lag_s,
+            "attitude_delay_s": v.attitude_delay_s,
             "thrust_lag_s": v.thrust_lag_s, "drag_per_s": list(v.drag_per_s),
             "tilt_correction_per_s": v.tilt_correction_per_s,
             "ff_lead_s": ff_lead_s, "ff_lead_z_s": ff_lead_z_s,
+            "ff_delay_s": ff_delay_s,
             "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
                       "ki": gains.ki_active.tolist()}}  # fmt: skip
 

@@ -82,7 +82,7 @@ from offboard.flight_plan.stretch import (
     Margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
-from offboard.guidance.gain_design import loop_delay_s, vehicle_gains
+from offboard.guidance.gain_design import DELAY_S, loop_delay_s, vehicle_gains
 from offboard.guidance.source_tuning import FixStatistics
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.vehicle_compensation import (
@@ -186,6 +186,7 @@ class Runner:
         self._flown: Mission | None = None
         self._planned: FlownPlan | None = None  # plan_mission's, once planned
         self._source_info: dict[str, object] = {}
+        self._loop_delay_s = DELAY_S  # the lab's, until measured (_design_gains)
 
     @property
     def guidance(self) -> Guidance:
@@ -200,6 +201,17 @@ class Runner:
         if self.config.ff_lead_s is not None:
             return self.config.ff_lead_s
         return self.vehicle_model.attitude_lag_s if self.vehicle_model else 0.0
+
+    @property
+    def ff_delay_s(self) -> float:
+        """How far ahead the horizontal feed-forward is taken, s.
+
+        The loop's delay (the setpoint's way to the vehicle, measured on the
+        ground: `offboard.guidance.gain_design.loop_delay_s`) and what the
+        vehicle's attitude loop adds beyond its first-order lag.
+        """
+        extra = self.vehicle_model.attitude_delay_s if self.vehicle_model else 0.0
+        return self._loop_delay_s + extra
 
     @property
     def ff_lead_z_s(self) -> float:
@@ -316,6 +328,7 @@ class Runner:
         rtt = self.vehicle.round_trip_s()
         delay = loop_delay_s(fixes.latency_s, 1.0 / fixes.rate_hz, rtt)
         self.guidance.set_gains(vehicle_gains(vehicle, delay))
+        self._loop_delay_s = delay
         self._source_info |= {"round_trip_s": rtt, "loop_delay_s": round(delay, 4)}
         seen = "unmeasured" if rtt is None else f"{1e3 * rtt:.0f} ms"
         self.progress(f"loop delay {1e3 * delay:.0f} ms (round trip {seen})")
@@ -350,7 +363,8 @@ class Runner:
         if self.recorder is not None:
             gains = self.guidance.tracker.gains if self.vehicle_model else None
             vehicle = vehicle_info(self.vehicle_name, self.vehicle_model, gains,
-                                   self.ff_lead_s, self.ff_lead_z_s)  # fmt: skip
+                                   self.ff_lead_s, self.ff_lead_z_s,
+                                   self.ff_delay_s)  # fmt: skip
             self.recorder.log_mission(self.mission, mission_text(self.config.mission), {
                 "profile": self.config.profile,
                 "vehicle": vehicle,
@@ -525,7 +539,9 @@ class Runner:
         ft = t - self._flight_t0
         if self.member is not None:
             self._pass_gate(t, ft)
-        ref = self.flight.reference(ft, self.ff_lead_s, self.ff_lead_z_s)
+        ref = self.flight.reference(
+            ft, self.ff_lead_s, self.ff_lead_z_s, self.ff_delay_s
+        )
         est = self.session.estimate(t)
         yaw = self.session.yaw()
         battery_v = self._lift_off.battery_v(self.state)

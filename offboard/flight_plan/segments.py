@@ -77,29 +77,60 @@ class FlightPlan:
         return FlightPlan(segments, self.gravity)
 
     def reference(
-        self, t: float, ff_lead_s: float = 0.0, ff_lead_z_s: float = 0.0
+        self,
+        t: float,
+        ff_lead_s: float = 0.0,
+        ff_lead_z_s: float = 0.0,
+        ff_delay_s: float = 0.0,
     ) -> Reference:
         """Reference state at flight time ``t``, its feed-forward led.
 
-        The vehicle points its thrust with its attitude loop, ``ff_lead_s``
-        late (its attitude lag), and sets the thrust's size with its motors,
-        ``ff_lead_z_s`` late (their lag). So the feed-forward ``u`` has the
-        direction the plan's ``u`` has ``ff_lead_s`` later and the size it
-        has ``ff_lead_z_s`` later: what the vehicle then delivers is the
-        plan's ``u`` on time (leading the horizontal components alone
-        mixes two times: when the thrust changes quickly, a horizontal
-        acceleration came out 15 % short). Across segment ends too: the
-        states join there. The position and velocity are not shifted.
+        The vehicle points its thrust with its attitude loop, close to a
+        first-order lag of ``ff_lead_s`` (its attitude lag) behind a delay
+        ``ff_delay_s`` (the loop's delay and what the attitude loop adds
+        beyond that lag), and sets the thrust's size with its motors,
+        ``ff_lead_z_s`` late (their lag). So the feed-forward's direction is
+        the first-order inverse of the plan's direction ``d = u / |u|``
+        ``ff_delay_s`` ahead, ``d + ff_lead_s dd/dt`` (`_turn_rate`), and its
+        size the plan's
+        ``ff_lead_z_s`` ahead: what the vehicle then delivers is the plan's
+        ``u`` on time, in phase and in size (a pure time lead of the
+        direction put the phase right but left the braking arcs short by the
+        lag's gain: 0.6-0.8 at 3-5 rad/s; table_4_2 cf1-2014 1.8 -> 1.4 cm
+        RMS). Across segment ends too: the states join there. The position
+        and velocity are not shifted.
         """
         ref = self._reference(t)
         u = ref.u.copy()
         if ff_lead_s > 0 or ff_lead_z_s > 0:
-            ahead = self._reference(t + ff_lead_s).u
+            t_dir = t + ff_delay_s
+            ahead = self._direction(t_dir) + ff_lead_s * self._turn_rate(t_dir)
             size = float(np.linalg.norm(self._reference(t + ff_lead_z_s).u))
             norm = float(np.linalg.norm(ahead))
             if norm > 0.0:
                 u = ahead * (size / norm)
         return Reference(ref.position, ref.velocity, u, ref.segment)
+
+    def _direction(self, t: float) -> np.ndarray:
+        """The plan's thrust direction at ``t``, a unit vector (up if none)."""
+        u = self._reference(t).u
+        norm = float(np.linalg.norm(u))
+        return u / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+
+    def _turn_rate(self, t: float) -> np.ndarray:
+        """``d/dt`` of the plan's thrust direction at ``t``, 1/s: over half a node.
+
+        The plan's ``u`` is held over each node interval ``dt``; the central
+        difference over ``+-dt / 2`` is the slope of the direction drawn
+        straight between the intervals' middles. The direction, not ``u``:
+        the attitude loop lags the tilt, and a fuel-optimal plan's thrust
+        size jumps between its bounds. A hold (no plan) does not turn.
+        """
+        s = self.segment_at(t)
+        if s.plan is None:
+            return np.zeros(3)
+        h = 0.5 * s.plan.dt
+        return (self._direction(t + h) - self._direction(t - h)) / (2.0 * h)
 
     def _reference(self, t: float) -> Reference:
         s = self.segment_at(t)

@@ -33,13 +33,14 @@ from offboard.guidance.tracking import LEAD_RATIO, TrackingGains
 from offboard.vehicle.model import VehicleModel
 
 PHASE_MARGIN_DEG = 30.0
-"""The phase margin every axis keeps on the model, deg. The model is
-conservative: a first-order lag with the loop's 63 % time lags more at the
-crossover than the emulated attitude loops (second order, 6 % overshoot) and
-the lead filter leave, and its delay is an upper figure. Flown in the
-emulator with every realism effect (table_4_2, 5 % thrust-map error, 1 mm /
-10 ms mocap), 45 deg gave 3.0 / 2.1 cm RMS (cf1-2014 / cf21), 35 deg 2.1 /
-1.2, 30 deg 1.8 / 1.0, 25 deg no better than 30."""
+"""The phase margin every axis keeps on the model, deg. The model is not
+conservative: the emulated attitude loops lag 20-30 ms more than the
+first-order lag (`VehicleModel.attitude_delay_s`, counted by the feed-forward
+only), so less is flown. Chosen in flight, in the emulator with every realism
+effect (table_4_2, 5 % thrust-map error, 1 mm / 10 ms mocap): 45 deg gave
+3.0 / 2.1 cm RMS (cf1-2014 / cf21), 35 deg 2.1 / 1.2, 30 deg 1.8 / 1.0, 25
+deg no better than 30; the attitude delay added to the model's (softer
+gains) flew cf1-2014 at 2.2 cm."""
 INTEGRAL_RATIO = 0.1
 """``ki = INTEGRAL_RATIO w^3``: the integral's zero at a tenth of ``w``."""
 DELAY_S = 0.03

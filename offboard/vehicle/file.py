@@ -8,6 +8,7 @@ The format (``docs/vehicles.md``; the shipped ``offboard/vehicle/shipped``)::
     thrust_min_n = 0.052           # N, > 0: the least total thrust it holds flying
     thrust_max_n = 0.557           # N, > thrust_min_n and > m g
     attitude_lag_s = 0.15          # s, >= 0: 63 % time of its attitude loop's step
+    attitude_delay_s = 0.023       # optional, s: its attitude loop's delay beyond that
     drag_per_s = [0.25, 0.25, 0.28]  # optional, 1/s: drag deceleration per m/s
     tilt_correction_per_s = 0.4    # optional, 1/s: its estimator's lean rate
     thrust_lag_s = 0.072           # optional, s: its motors' time constant
@@ -41,7 +42,8 @@ from protocol.frames import GRAVITY_M_S2
 
 _KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "mass_kg", "thrust_min_n", "thrust_max_n")
-    + ("attitude_lag_s", "thrust", "drag_per_s", "tilt_correction_per_s")
+    + ("attitude_lag_s", "attitude_delay_s", "thrust", "drag_per_s")
+    + ("tilt_correction_per_s",)
     + ("thrust_lag_s", "rotor_radius_m", "rotor_height_m", "thrust_uncertainty")
     + ("battery_reference_v",),
     "map": ("model", "map"),
@@ -127,6 +129,9 @@ def vehicle_from_dict(doc: dict[str, Any], folder: Path, source: str) -> Vehicle
         thrust_max_n=thrust_max,
         thrust=_thrust(root.table("thrust"), mass, folder),
         attitude_lag_s=root.number("attitude_lag_s", low=0.0, unit="s"),
+        attitude_delay_s=root.number(
+            "attitude_delay_s", low=0.0, high=1.0, unit="s", default=0.0
+        ),
         source=source,
         drag_per_s=_drag(root),
         tilt_correction_per_s=root.number(

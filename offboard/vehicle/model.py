@@ -49,6 +49,10 @@ class VehicleModel:
             asked for, s: the time a step of the closed attitude loop takes
             to 63 % (a first-order equivalent). The runner's horizontal
             feed-forward leads the reference by it.
+        attitude_delay_s: the delay its attitude loop adds beyond that
+            first-order lag, s (the phase the lag leaves unexplained near
+            5 rad/s, as a delay); the feed-forward leads by it too (0: none
+            known).
         description: one line.
         source: where the model came from (a file, the vehicle's parameters).
         drag_per_s: its drag as a deceleration per unit velocity, 1/s,
@@ -79,6 +83,7 @@ class VehicleModel:
     thrust_max_n: float
     thrust: ThrustSpec
     attitude_lag_s: float
+    attitude_delay_s: float = 0.0
     description: str = ""
     source: str = ""
     drag_per_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -101,6 +106,8 @@ class VehicleModel:
              self.thrust_max_n, f"> thrust_min_n = {self.thrust_min_n} N"),
             (math.isfinite(self.attitude_lag_s) and self.attitude_lag_s >= 0,
              "attitude_lag_s", self.attitude_lag_s, "a lag >= 0 s"),
+            (math.isfinite(self.attitude_delay_s) and self.attitude_delay_s >= 0,
+             "attitude_delay_s", self.attitude_delay_s, "a delay >= 0 s"),
             (len(self.drag_per_s) == 3
              and all(math.isfinite(d) and d >= 0 for d in self.drag_per_s),
              "drag_per_s", self.drag_per_s, "three numbers >= 0 1/s"),

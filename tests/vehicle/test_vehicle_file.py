@@ -191,3 +191,36 @@ def test_the_battery_reference_is_the_emulated_vehicles():
     )
     assert load_profile("cf21").realism.compensation is not None
     assert load_vehicle("cf21").battery_reference_v == 0.0
+
+
+def excess_delay_s(name: str, w: float = 5.0, amplitude_deg: float = 3.0) -> float:
+    """The attitude loop's delay beyond its file's first-order lag, s.
+
+    A roll sine of ``w`` rad/s at hover in the emulator (the firmware's own
+    semantics; ``-ideal`` without): the response's phase, fitted over two
+    periods after 2 s, less ``-atan(w attitude_lag_s)``, over ``w``.
+    """
+    lag = load_vehicle(name).attitude_lag_s
+    firmware = Realism(firmware=not name.endswith("-ideal"))
+    vehicle, u = hovering(name.removesuffix("-ideal"), realism=firmware)
+    ts, rolls = [], []
+    for k in range(int((2.0 + 4 * math.pi / w) * 1000)):
+        if k % 10 == 0:
+            roll = amplitude_deg * math.sin(w * k * 1e-3)
+            vehicle.set_setpoint(LegacySetpoint(roll, 0.0, 0.0, u))
+        vehicle.step()
+        if k >= 2000:
+            ts.append((k + 1) * 1e-3)
+            rolls.append(vehicle.euler_world()[0])
+    t = np.array(ts)
+    basis = np.stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)], axis=1)
+    a, b, _ = np.linalg.lstsq(basis, np.array(rolls), rcond=None)[0]
+    return (-math.atan(w * lag) - math.atan2(b, a)) / w
+
+
+@pytest.mark.parametrize("name", ["cf1-2014", "cf21", "cf21-ideal"])
+def test_the_shipped_attitude_delay_is_the_emulators_phase_beyond_the_lag(name):
+    """cf1-2014 26 ms, cf21 23 ms at 5 rad/s: what the feed-forward leads by."""
+    assert load_vehicle(name).attitude_delay_s == pytest.approx(
+        excess_delay_s(name), rel=0.1
+    )
