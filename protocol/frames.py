@@ -102,6 +102,8 @@ def ned_from_world(v: ArrayLike) -> FloatArray:
         The NED vectors (North, East, Down), same shape, a new array.
     """
     v = _as_vectors(v)
+    if v.ndim == 1:  # one vector (every message): no stacking
+        return np.array([v[1], v[0], -v[2]])
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
 

@@ -67,6 +67,17 @@ def q_multiply(a: ArrayLike, b: ArrayLike) -> FloatArray:
         The product; as a rotation, ``b`` is applied first, then ``a``.
     """
     a, b = _as_quaternion(a), _as_quaternion(b)
+    if a.ndim == 1 and b.ndim == 1:  # one product (every message): floats, same sums
+        aw, ax, ay, az = a.tolist()
+        bw, bx, by, bz = b.tolist()
+        return np.array(
+            [
+                aw * bw - ax * bx - ay * by - az * bz,
+                aw * bx + ax * bw + ay * bz - az * by,
+                aw * by - ax * bz + ay * bw + az * bx,
+                aw * bz + ax * by - ay * bx + az * bw,
+            ]
+        )
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
     return np.stack(
