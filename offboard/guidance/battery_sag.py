@@ -5,8 +5,8 @@ The 2014 Crazyflie firmware sends its motors a duty cycle, not a thrust
 duty times the cell's voltage, its thrust as the square of that, so the
 same command gives ``(V / V_ref)^2`` of the thrust model's force, where
 ``V_ref`` is the voltage under load at which the model was measured (the
-vehicle file's ``battery_reference_v``). A full cell flies some 10 %
-stronger than the model and one near 3.6 V some 20 % weaker; left to the
+vehicle file's ``battery_reference_v``). A full cell flies some 6 %
+stronger than the model and one near 3.6 V some 18 % weaker; left to the
 z integral, that drain is a ramp the integral trails and, near empty,
 more than its reach.
 
