@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from offboard.flight_plan import FeedForward
 from offboard.guidance.tracking import TrackingGains
 from offboard.mission.file import resolve_mission
 from offboard.vehicle.model import FittedMap, VehicleModel
@@ -11,9 +12,7 @@ def vehicle_info(
     name: str,
     vehicle: VehicleModel | None,
     gains: TrackingGains | None,
-    ff_lead_s: float,
-    ff_lead_z_s: float,
-    ff_delay_s: float = 0.0,
+    ff: FeedForward,
 ) -> dict[str, object]:
     """The vehicle flown, for the recording's metadata (SI units, s).
 
@@ -21,9 +20,7 @@ def vehicle_info(
         name: what ``--vehicle`` named (a file, or ``px4``).
         vehicle: its model, or None before it is known (only the name then).
         gains: the tracking gains flown (None with no model).
-        ff_lead_s: the horizontal feed-forward lead flown, s.
-        ff_lead_z_s: the vertical one, s.
-        ff_delay_s: how far ahead the horizontal one is taken, s.
+        ff: the feed-forward's leads flown, s.
     """
     if vehicle is None or gains is None:
         return {"name": name}
@@ -37,8 +34,8 @@ def vehicle_info(
             "attitude_delay_s": v.attitude_delay_s,
             "thrust_lag_s": v.thrust_lag_s, "drag_per_s": list(v.drag_per_s),
             "tilt_correction_per_s": v.tilt_correction_per_s,
-            "ff_lead_s": ff_lead_s, "ff_lead_z_s": ff_lead_z_s,
-            "ff_delay_s": ff_delay_s,
+            "ff_lead_s": ff.lead_s, "ff_lead_z_s": ff.lead_z_s,
+            "ff_delay_s": ff.delay_s,
             "gains": {"kp": gains.kp.tolist(), "kd": gains.kd.tolist(),
                       "ki": gains.ki_active.tolist()}}  # fmt: skip
 

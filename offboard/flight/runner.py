@@ -72,6 +72,8 @@ from offboard.flight.source_choice import choose_source
 from offboard.flight.summary import FlightLog, FlightSummary
 from offboard.flight.takeover import airborne, take_over
 from offboard.flight_plan import (
+    NO_FEED_FORWARD,
+    FeedForward,
     FlightPlan,
     Reference,
     hold_at_start,
@@ -187,6 +189,7 @@ class Runner:
         self._planned: FlownPlan | None = None  # plan_mission's, once planned
         self._source_info: dict[str, object] = {}
         self._loop_delay_s = DELAY_S  # the lab's, until measured (_design_gains)
+        self._feed_forward = NO_FEED_FORWARD  # the flight's, once it starts (_fly)
 
     @property
     def guidance(self) -> Guidance:
@@ -196,29 +199,21 @@ class Runner:
         return self._guidance
 
     @property
-    def ff_lead_s(self) -> float:
-        """The horizontal feed-forward lead, s: configured, else the vehicle's lag."""
-        if self.config.ff_lead_s is not None:
-            return self.config.ff_lead_s
-        return self.vehicle_model.attitude_lag_s if self.vehicle_model else 0.0
+    def feed_forward(self) -> FeedForward:
+        """The feed-forward's leads, s: configured, else the vehicle's lags.
 
-    @property
-    def ff_delay_s(self) -> float:
-        """How far ahead the horizontal feed-forward is taken, s.
-
-        The loop's delay (the setpoint's way to the vehicle, measured on the
-        ground: `offboard.guidance.gain_design.loop_delay_s`) and what the
-        vehicle's attitude loop adds beyond its first-order lag.
+        The direction is taken the loop's delay (the setpoint's way to the
+        vehicle, measured on the ground: `loop_delay_s`) plus what the
+        vehicle's attitude loop adds beyond its first-order lag ahead.
         """
-        extra = self.vehicle_model.attitude_delay_s if self.vehicle_model else 0.0
-        return self._loop_delay_s + extra
-
-    @property
-    def ff_lead_z_s(self) -> float:
-        """The vertical feed-forward lead, s: configured, else the motors' lag."""
-        if self.config.ff_lead_z_s is not None:
-            return self.config.ff_lead_z_s
-        return self.vehicle_model.thrust_lag_s if self.vehicle_model else 0.0
+        v, c = self.vehicle_model, self.config
+        lead = v.attitude_lag_s if v else 0.0
+        lead_z = v.thrust_lag_s if v else 0.0
+        return FeedForward(
+            lead if c.ff_lead_s is None else c.ff_lead_s,
+            lead_z if c.ff_lead_z_s is None else c.ff_lead_z_s,
+            self._loop_delay_s + (v.attitude_delay_s if v else 0.0),
+        )
 
     def _use_vehicle(self, vehicle: VehicleModel) -> None:
         """Fly ``vehicle``: the mission checked against it, its thrust model.
@@ -363,8 +358,7 @@ class Runner:
         if self.recorder is not None:
             gains = self.guidance.tracker.gains if self.vehicle_model else None
             vehicle = vehicle_info(self.vehicle_name, self.vehicle_model, gains,
-                                   self.ff_lead_s, self.ff_lead_z_s,
-                                   self.ff_delay_s)  # fmt: skip
+                                   self.feed_forward)  # fmt: skip
             self.recorder.log_mission(self.mission, mission_text(self.config.mission), {
                 "profile": self.config.profile,
                 "vehicle": vehicle,
@@ -501,6 +495,7 @@ class Runner:
             if self.state.q_ned_frd is not None:  # its bias, on level ground
                 tilt = tilt_world_from_q_ned_frd(self.state.q_ned_frd)
                 self.guidance.lean.set_ground_tilt(tilt)
+        self._feed_forward = self.feed_forward
         self.session.in_flight = True
         self._flight_t0 = self.session.now()
         if self.replanning is not None:
@@ -539,9 +534,7 @@ class Runner:
         ft = t - self._flight_t0
         if self.member is not None:
             self._pass_gate(t, ft)
-        ref = self.flight.reference(
-            ft, self.ff_lead_s, self.ff_lead_z_s, self.ff_delay_s
-        )
+        ref = self.flight.reference(ft, self._feed_forward)
         est = self.session.estimate(t)
         yaw = self.session.yaw()
         battery_v = self._lift_off.battery_v(self.state)

@@ -7,10 +7,18 @@ from offboard.flight_plan.build import (
     transfer_plan,
 )
 from offboard.flight_plan.margins import with_jerk_limit, with_margins
-from offboard.flight_plan.segments import FlightPlan, Reference, Segment
+from offboard.flight_plan.segments import (
+    NO_FEED_FORWARD,
+    FeedForward,
+    FlightPlan,
+    Reference,
+    Segment,
+)
 from offboard.flight_plan.start_wait import WAIT_MAX_S, hold_at_start, release_wait
 
 __all__ = [
+    "FeedForward",
+    "NO_FEED_FORWARD",
     "FLARE_HEIGHT",
     "WAIT_MAX_S",
     "FlightPlan",

@@ -47,6 +47,26 @@ class Reference:
 
 
 @dataclass(frozen=True)
+class FeedForward:
+    """How the feed-forward is led for the vehicle flown (`FlightPlan.reference`).
+
+    Attributes:
+        lead_s: its attitude lag: the direction's first-order inverse, s.
+        lead_z_s: its motors' lag: the size's time lead, s.
+        delay_s: how far ahead the direction is taken (the loop's delay and
+            what the attitude loop adds beyond its lag), s.
+    """
+
+    lead_s: float = 0.0
+    lead_z_s: float = 0.0
+    delay_s: float = 0.0
+
+
+NO_FEED_FORWARD = FeedForward()
+"""The plan's own ``u``, not led."""
+
+
+@dataclass(frozen=True)
 class FlightPlan:
     """The segments in order, back to back."""
 
@@ -76,36 +96,28 @@ class FlightPlan:
         )
         return FlightPlan(segments, self.gravity)
 
-    def reference(
-        self,
-        t: float,
-        ff_lead_s: float = 0.0,
-        ff_lead_z_s: float = 0.0,
-        ff_delay_s: float = 0.0,
-    ) -> Reference:
-        """Reference state at flight time ``t``, its feed-forward led.
+    def reference(self, t: float, ff: FeedForward = NO_FEED_FORWARD) -> Reference:
+        """Reference state at flight time ``t``, its feed-forward led by ``ff``.
 
         The vehicle points its thrust with its attitude loop, close to a
-        first-order lag of ``ff_lead_s`` (its attitude lag) behind a delay
-        ``ff_delay_s`` (the loop's delay and what the attitude loop adds
-        beyond that lag), and sets the thrust's size with its motors,
-        ``ff_lead_z_s`` late (their lag). So the feed-forward's direction is
-        the first-order inverse of the plan's direction ``d = u / |u|``
-        ``ff_delay_s`` ahead, ``d + ff_lead_s dd/dt`` (`_turn_rate`), and its
-        size the plan's
-        ``ff_lead_z_s`` ahead: what the vehicle then delivers is the plan's
-        ``u`` on time, in phase and in size (a pure time lead of the
-        direction put the phase right but left the braking arcs short by the
-        lag's gain: 0.6-0.8 at 3-5 rad/s; table_4_2 cf1-2014 1.8 -> 1.4 cm
-        RMS). Across segment ends too: the states join there. The position
-        and velocity are not shifted.
+        first-order lag of ``ff.lead_s`` behind a delay ``ff.delay_s``, and
+        sets the thrust's size with its motors, ``ff.lead_z_s`` late. So the
+        feed-forward's direction is the first-order inverse of the plan's
+        direction ``d = u / |u|`` ``ff.delay_s`` ahead, ``d + ff.lead_s
+        dd/dt`` (`_turn_rate`), and its size the plan's ``ff.lead_z_s``
+        ahead: what the vehicle then delivers is the plan's ``u`` on time, in
+        phase and in size (a pure time lead of the direction put the phase
+        right but left the braking arcs short by the lag's gain, 0.6-0.8 at
+        3-5 rad/s; table_4_2 cf1-2014 1.8 -> 1.1 cm RMS). Across segment ends
+        too: the states join there. The position and velocity are not
+        shifted.
         """
         ref = self._reference(t)
         u = ref.u.copy()
-        if ff_lead_s > 0 or ff_lead_z_s > 0:
-            t_dir = t + ff_delay_s
-            ahead = self._direction(t_dir) + ff_lead_s * self._turn_rate(t_dir)
-            size = float(np.linalg.norm(self._reference(t + ff_lead_z_s).u))
+        if ff.lead_s > 0 or ff.lead_z_s > 0:
+            t_dir = t + ff.delay_s
+            ahead = self._direction(t_dir) + ff.lead_s * self._turn_rate(t_dir)
+            size = float(np.linalg.norm(self._reference(t + ff.lead_z_s).u))
             norm = float(np.linalg.norm(ahead))
             if norm > 0.0:
                 u = ahead * (size / norm)

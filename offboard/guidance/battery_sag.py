@@ -46,8 +46,8 @@ class BatterySag:
         self.reference_v = reference_v
         self.voltage_v: float | None = None
         """The filtered voltage, V (None before the first believed sample)."""
-        self._t: float | None = None
-        self._first_t: float | None = None
+        self._t = 0.0  # when the filter last moved, vehicle s
+        self._first_t = 0.0  # when the first voltage was believed, vehicle s
         self.engaged = False
         """The factor is in use (`ENGAGE_S` after the first voltage)."""
 
@@ -65,7 +65,7 @@ class BatterySag:
             and low * self.reference_v <= voltage_v <= high * self.reference_v
         ):
             return False
-        if self.voltage_v is None or self._t is None or self._first_t is None:
+        if self.voltage_v is None:
             self.voltage_v, self._t, self._first_t = voltage_v, t, t
         else:
             a = 1.0 - math.exp(-max(t - self._t, 0.0) / FILTER_S)
@@ -82,6 +82,6 @@ class BatterySag:
         ``(V_ref / V)^2``: a sagging cell gets a larger command for the same
         force; 1 without a reference, or before the factor engages.
         """
-        if not self.engaged or self.voltage_v is None:
+        if not self.engaged or self.voltage_v is None:  # engaged: a voltage known
             return 1.0
         return (self.reference_v / self.voltage_v) ** 2

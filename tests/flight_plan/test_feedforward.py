@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from offboard import plan
-from offboard.flight_plan import build_flight
+from offboard.flight_plan import FeedForward, build_flight
 from offboard.mission.file import load_mission
 
 GROUND = np.array([-1.0, -1.0, 0.0])
@@ -27,7 +27,7 @@ def test_the_direction_is_d_plus_tau_dd_dt_ahead_and_the_size_led_by_the_motors(
     seg = flight.segment("mission")
     dt = seg.plan.dt
     for t in seg.start_t + np.linspace(0.3, seg.duration - 0.3, 17):
-        ref = flight.reference(t, TAU, 0.025, DELAY)
+        ref = flight.reference(t, FeedForward(TAU, 0.025, DELAY))
         at = lambda s: flight.reference(s).u  # noqa: E731
         turn = (unit(at(t + DELAY + dt / 2)) - unit(at(t + DELAY - dt / 2))) / dt
         want = unit(at(t + DELAY)) + TAU * turn
@@ -67,7 +67,9 @@ def test_the_inverse_delivers_the_plans_direction_better_than_a_time_lead(flight
     and 0.037 (no lead); inverting ``u`` itself, not its direction, gave
     0.079: a fuel-optimal plan's thrust size jumps between its bounds.
     """
-    inverse = delivered_error(flight, lambda t: flight.reference(t, TAU, 0.0, DELAY).u)
+    inverse = delivered_error(
+        flight, lambda t: flight.reference(t, FeedForward(TAU, 0.0, DELAY)).u
+    )
     time_lead = delivered_error(flight, lambda t: flight.reference(t + TAU + DELAY).u)
     unled = delivered_error(flight, lambda t: flight.reference(t).u)
     assert inverse < time_lead / 5 and time_lead < unled, (inverse, time_lead, unled)
