@@ -26,9 +26,14 @@ import numpy as np
 from offboard.mission.model import Mission, TimeMode
 from offboard.planning import checks, min_time
 from offboard.planning.backends import BACKENDS, REFERENCE, Backend
+from offboard.planning.condensing import condensed_solve
 from offboard.planning.diagnosis import Diagnosis, Feasible, diagnose, static_conflicts
 from offboard.planning.errors import InfeasibleMission, PlanningError
-from offboard.planning.formulation import Layout, velocities_from_positions
+from offboard.planning.formulation import (
+    Layout,
+    condensing_elimination,
+    velocities_from_positions,
+)
 from offboard.planning.parametric import PROGRAMS
 from offboard.planning.plan import Plan, SolveStats
 from offboard.planning.program import ConeProgram
@@ -72,12 +77,23 @@ def _solve(
     with PROGRAMS.checkout(m, exclude) as (ws, program):
         build_s = time.perf_counter() - t0
 
+        h = 0.5 * m.dt * m.dt
+
+        def kept(q: ConeProgram, slots: dict) -> ConeSolution:
+            """``q`` solved with its structure's kept solvers, condensed if worth it."""
+            if not backend.condenses:
+                return backend.solve(q, s, warm_start, slots)
+            return condensed_solve(
+                q, slots, condensing_elimination, h,
+                lambda c, c_slots: backend.solve(c, s, warm_start, c_slots),
+            )  # fmt: skip
+
         def solve(p: ConeProgram, reuse: bool) -> ConeSolution:
-            if not reuse or not s.screen:
-                return backend.solve(p, s, warm_start, ws.solvers if reuse else None)
-            return ws.screen.solve(
-                p, ws.solvers, lambda q, slots: backend.solve(q, s, warm_start, slots)
-            )
+            if not reuse:
+                return backend.solve(p, s, warm_start, None)
+            if not s.screen:
+                return kept(p, ws.solvers)
+            return ws.screen.solve(p, ws.solvers, kept)
 
         solution = solve_or_rescale(m, program, solve, backend.name)
     return _Solved(m, solution, build_s) if solution.status.feasible else None

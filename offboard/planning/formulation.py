@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.mission.model import Mission
+from offboard.planning.condensing import Elimination
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
 from offboard.planning.grid import waypoint_node, window_nodes
 from offboard.planning.program import (
@@ -122,6 +123,31 @@ def dynamics_blocks(m: Mission, lay: Layout) -> list[Block]:
         block("final", Cone.ZERO, [term(i3, last_r + i3, 1.0)],
               block_rhs(m, "final"), np.full(3, n), "final"),
     ]  # fmt: skip
+
+
+def condensing_elimination(p: ConeProgram, block_nodes: int) -> Elimination | None:
+    """What blocks of ``block_nodes`` nodes eliminate from ``p`` (`condensing`).
+
+    Nodes ``2..N`` are split in blocks starting at multiples of
+    ``block_nodes``; the first two positions of each block are kept (they
+    carry its position and velocity), the others are eliminated through the
+    "dynamics" rows that fix them (row ``3 k + d`` fixes ``r_k+2`` along
+    ``d``), a lower-triangular block of 1, -2, 1. The inputs (``u``,
+    ``sigma``: every column after the positions) are the time-scaled ones.
+    None when the program has no dynamics rows (a diagnosis probe without
+    them) or the blocks are too short to eliminate anything.
+    """
+    if block_nodes < 3 or "dynamics" not in {s.name for s in p.spans}:
+        return None
+    span = p.span("dynamics")
+    steps = (span.stop - span.start) // 3 + 1
+    node = np.arange(2, steps + 1)
+    node = node[node % block_nodes >= 2]
+    axis = np.arange(3)
+    rows = span.start + (3 * (node[:, None] - 2) + axis).ravel()
+    cols = (3 * node[:, None] + axis).ravel()
+    inputs = np.arange(p.shape[1]) >= Layout(steps).u0
+    return Elimination(rows, cols, inputs)
 
 
 def waypoint_blocks(m: Mission) -> list[Block]:

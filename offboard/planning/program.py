@@ -290,6 +290,20 @@ def assemble_with_pattern(
     return program, pattern
 
 
+def spans_without(
+    spans: tuple[BlockSpan, ...], keep_row: np.ndarray
+) -> tuple[BlockSpan, ...]:
+    """``spans`` of a program whose rows ``~keep_row`` are taken out, renumbered."""
+    out, start = [], 0
+    for s in spans:
+        kept = keep_row[s.rows]
+        stop = start + int(kept.sum())
+        out.append(BlockSpan(s.name, s.cone, start, stop, s.node[kept], s.group,
+                             s.soc_dim))  # fmt: skip
+        start = stop
+    return tuple(out)
+
+
 def with_data(
     program: ConeProgram,
     pattern: Pattern,

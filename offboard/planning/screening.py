@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.sparse as sp
 
-from offboard.planning.program import BlockSpan, Cone, ConeProgram
+from offboard.planning.program import BlockSpan, Cone, ConeProgram, spans_without
 from offboard.planning.solution import ConeSolution
 
 NEAR = 0.1
@@ -89,16 +89,10 @@ def _reduce(p: ConeProgram, keep_row: np.ndarray) -> _Reduced:
     cols = np.repeat(np.arange(n), np.diff(p.A.indptr))
     counts = np.bincount(cols[keep_entry], minlength=n)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(p.A.indptr.dtype)
-    spans, start = [], 0
-    for s in p.spans:
-        kept = keep_row[s.rows]
-        stop = start + int(kept.sum())
-        spans.append(BlockSpan(s.name, s.cone, start, stop, s.node[kept], s.group,
-                               s.soc_dim))  # fmt: skip
-        start = stop
+    spans = spans_without(p.spans, keep_row)
     n_nonneg = sum(s.stop - s.start for s in spans if s.cone is Cone.NONNEG)
     indices = new_row[p.A.indices[keep_entry]].astype(p.A.indices.dtype)
-    return _Reduced(keep_row, keep_entry, indices, indptr, tuple(spans), n_nonneg)
+    return _Reduced(keep_row, keep_entry, indices, indptr, spans, n_nonneg)
 
 
 @dataclass

@@ -93,6 +93,10 @@ class Backend:
             the cache of structures (`parametric.PROGRAMS`) and ``slots``.
         certifies: its infeasible status is cheap and a proof: the tf
             searches may probe with it (else they probe with `REFERENCE`).
+        condenses: its solves may go through a condensed program
+            (`planning.condensing`, when that is smaller). Not QOCO: on
+            condensed programs it stopped with numerical errors and once
+            reported solved with a residual of 2.4 after 6 iterations.
     """
 
     name: str
@@ -103,6 +107,7 @@ class Backend:
     check: Callable[[BackendOptions], None]
     reuses: bool = False
     certifies: bool = True
+    condenses: bool = False
 
 
 def _build_socp(m: Mission, s: BackendOptions, exclude: frozenset[str]) -> ConeProgram:
@@ -167,6 +172,7 @@ BACKENDS: dict[str, Backend] = {
         label=lambda s: "clarabel",
         check=_check_nothing,
         reuses=True,
+        condenses=True,
     ),
     "qoco": Backend(
         name="qoco",

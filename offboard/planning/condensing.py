@@ -1,0 +1,360 @@
+"""Partial condensing: the positions inside blocks of nodes eliminated by the dynamics.
+
+The SOCP keeps a position for every node, tied by the second differences
+(`formulation.dynamics_blocks`): row ``k`` of "dynamics" fixes ``r_k+2``
+from ``r_k+1``, ``r_k`` and the inputs. In blocks of ``K`` nodes, the first
+two positions of a block are kept and the others are eliminated through the
+rows that fix them: ``r_e = H (b_e - D_k z_k)`` with ``H`` the inverse of
+the rows' (constant, block lower-triangular) entries on ``r_e``. Every
+other row then reads ``A_c z_k + s = b_c`` with ``A_c = R_k - G D_k``,
+``b_c = b_R - G b_e``, ``G = R_e H``: fewer variables and rows, the same
+optimum, and a row that bounded an eliminated position now involves at most
+one block's inputs. The inputs of different axes stay apart (the dynamics
+are per axis), so the rows stay sparse.
+
+With few position rows (a screened program, `screening`) the condensed
+program's KKT system is smaller and Clarabel takes a quarter to a third
+less time (`tools/bench_planner.py`); with every room row (a first solve of
+a shape) a row per node per bound turns into a row on a block's inputs and
+condensing loses. So `condensed_solve` chooses ``K`` per program structure
+from the condensed size (`CANDIDATE_BLOCKS`) and condenses only when it
+shrinks the program by `WORTH`.
+
+Every program of a structure is condensed in the time units of the one it
+was built for: with ``r = h / h0`` (``h = dt^2/2`` now and at the build),
+the input columns (``u``, ``sigma``) are divided by ``r`` (``z = D z'``) and
+the rows on inputs only (thrust bounds, pointing, the cones) multiplied by
+it, so that a new tf changes only ``b`` and ``q``, never ``A`` (the
+dynamics' ``-h`` on ``u`` stays ``-h0``). A kept Clarabel solver scales
+every update with the equilibration of its first program: with ``dt`` in
+``A``, condensed programs (entries up to ``K^2 h``) came back with equality
+residuals ten times a fresh solve's. (Units of ``h`` itself, ``r = h``,
+make the cones' residuals ``1/h`` times larger: worse.)
+
+The map is linear in the data that changes between solves and is kept per
+structure in the solver slots: ``A_c.data = S A'.data``, ``b_c = S_b b'``.
+The entries it was built from (``R_e`` and the eliminated block) are
+checked to be unchanged on every use. Solutions come back on the full
+program: ``z_e`` from the kept variables, the eliminated rows' duals from
+stationarity on ``z_e`` (``y_e = -H'(q_e + R_e' y)``), which also turns an
+infeasibility certificate of the condensed program into one of the full
+program. An answer whose equalities are off by more than `VELOCITY_TOL`
+``dt`` is solved again by a new solver.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from offboard.planning.program import ConeProgram, spans_without
+from offboard.planning.solution import ConeSolution
+
+CANDIDATE_BLOCKS = (16, 8)
+"""Block lengths K (nodes) tried per structure; the smaller condensed size wins.
+Measured on the thesis missions' screened programs, N = 50 and 200: K = 12 to
+25 about equal (0.66-0.80 of the uncondensed solve), K = 8 0.74-0.85."""
+WORTH = 0.9
+"""Condense when the condensed program's size (entries of ``A`` plus variables)
+is at most this share of the original's."""
+VELOCITY_TOL = 1e-7
+"""Largest equality residual a condensed answer may have, over ``dt`` (m/s):
+a dynamics row's residual over ``dt`` is the plan's velocity inconsistency.
+A solver kept across missions and tf values scales new data with its first
+program's equilibration; on condensed programs that left 5-10x a fresh
+solve's residual now and then (5e-7 m/s where a fresh solve gives 5e-8).
+Such an answer is solved again by a new solver, which is kept instead."""
+_SLOT = "condensing"
+"""The solver-slot key of a structure's `Condensing` (or None: not worth it)."""
+
+Solve = Callable[[ConeProgram, dict], ConeSolution]
+"""``(program, solver slots) -> solution``: the backend's solve."""
+
+
+@dataclass(frozen=True)
+class Elimination:
+    """What to eliminate from a program, from its formulation.
+
+    Attributes:
+        rows: the equality rows that fix the eliminated variables, one each.
+        cols: the eliminated variables (their block on ``rows`` invertible).
+        inputs: (n,) bool, the columns in units of ``h`` in the time-scaled
+            program (``u`` and ``sigma``).
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    inputs: np.ndarray
+
+
+Eliminate = Callable[[ConeProgram, int], Elimination | None]
+"""``(program, K) -> Elimination`` for blocks of K nodes, or None (nothing to
+eliminate): the formulation's choice (`formulation.condensing_elimination`)."""
+
+
+@dataclass(frozen=True)
+class _Scaled:
+    """One program's data in time-scaled units: ``z = d z'``, rows times ``e``."""
+
+    a_data: np.ndarray
+    b: np.ndarray
+    q: np.ndarray
+    d: np.ndarray
+    e: np.ndarray
+
+
+def _ids(A: sp.csc_matrix) -> sp.csr_matrix:
+    """``A``'s pattern in CSR with each entry's index into ``A.data`` + 1 as value."""
+    ids = sp.csc_matrix(
+        (np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape
+    )
+    return ids.tocsr()
+
+
+def _entry_ids(block: sp.spmatrix) -> np.ndarray:
+    """The ``A.data`` indices of a submatrix of `_ids` (CSR order)."""
+    return block.tocsr().data.astype(np.int64) - 1
+
+
+def _expand_columns(
+    g: sp.csc_matrix, cols: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """For each of ``cols``, every entry of that column of ``g``: (source, entry)."""
+    lens = g.indptr[cols + 1] - g.indptr[cols]
+    source = np.repeat(np.arange(len(cols)), lens)
+    first = np.repeat(g.indptr[cols] - np.cumsum(lens) + lens, lens)
+    return source, first + np.arange(lens.sum())
+
+
+@dataclass
+class Condensing:
+    """One program structure's elimination, and the solvers of its condensed form.
+
+    Attributes:
+        kept_col, elim_col: variables kept / eliminated (sorted).
+        kept_row, pivot_row: rows kept / used to eliminate.
+        input_col, input_row: the columns in units of ``h`` and the rows on
+            those columns only (divided by ``h``).
+        power: per entry of ``A``, the power of ``h / h0`` it is multiplied by.
+        h0: the ``dt^2/2`` the map was built for, s^2.
+        fixed_ids, fixed_vals: ``A.data`` entries the map was built from
+            (the eliminated block and ``R_e``) and their values.
+        S: (nnz of ``A_c``, nnz of ``A``), ``A_c.data = S @ A'.data``.
+        Sb: (kept rows, rows), ``b_c = Sb @ b'``.
+        H: inverse of the eliminated block (eliminated columns x pivot rows).
+        G: ``R_e H`` (kept rows x pivot rows).
+        dk_ids, dk: ``D_k``'s entries in ``A.data`` and its CSR structure.
+        program0: the condensed structure (its data the build's).
+        solvers: solver slots of the condensed structure.
+    """
+
+    kept_col: np.ndarray
+    elim_col: np.ndarray
+    kept_row: np.ndarray
+    pivot_row: np.ndarray
+    input_col: np.ndarray
+    input_row: np.ndarray
+    power: np.ndarray
+    h0: float
+    fixed_ids: np.ndarray
+    fixed_vals: np.ndarray
+    S: sp.csr_matrix
+    Sb: sp.csr_matrix
+    H: sp.csr_matrix
+    G: sp.csr_matrix
+    dk_ids: np.ndarray
+    dk: sp.csr_matrix
+    program0: ConeProgram
+    solvers: dict[object, object] = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        """Entries of the condensed ``A`` plus its variables."""
+        return self.program0.A.nnz + self.program0.shape[1]
+
+    def valid_for(self, p: ConeProgram) -> bool:
+        """True when ``p`` has the entries this map was built from."""
+        return bool(np.array_equal(p.A.data[self.fixed_ids], self.fixed_vals))
+
+    def scaled(self, p: ConeProgram, h: float) -> _Scaled:
+        """``p``'s data in the build's time units, for ``h = dt^2/2`` (s^2)."""
+        ratio = h / self.h0
+        d = np.where(self.input_col, 1.0 / ratio, 1.0)
+        e = np.where(self.input_row, ratio, 1.0)
+        return _Scaled(p.A.data * ratio**self.power, p.b * e, p.q * d, d, e)
+
+    def _dk(self, x: _Scaled) -> sp.csr_matrix:
+        """``D_k`` (pivot rows on the kept variables), time-scaled."""
+        return sp.csr_matrix(
+            (x.a_data[self.dk_ids], self.dk.indices, self.dk.indptr),
+            shape=self.dk.shape,
+        )
+
+    def _cost_shift(self, x: _Scaled) -> np.ndarray | None:
+        """``H' q_e`` (None when the eliminated variables cost nothing)."""
+        q_e = x.q[self.elim_col]
+        return self.H.T @ q_e if np.any(q_e) else None
+
+    def program(self, x: _Scaled) -> ConeProgram:
+        """The condensed program of the time-scaled data ``x``."""
+        c0 = self.program0
+        A = sp.csc_matrix((self.S @ x.a_data, c0.A.indices, c0.A.indptr), c0.A.shape)
+        q = x.q[self.kept_col]
+        w = self._cost_shift(x)
+        if w is not None:
+            q = q - self._dk(x).T @ w
+        return replace(c0, q=q, A=A, b=self.Sb @ x.b)
+
+    def expand(self, x: _Scaled, sol: ConeSolution) -> ConeSolution:
+        """``sol`` of the condensed program as a solution of the original one."""
+        z = np.empty(len(x.q))
+        z[self.kept_col] = sol.z[: len(self.kept_col)]
+        b_e = x.b[self.pivot_row]
+        z[self.elim_col] = self.H @ (b_e - self._dk(x) @ z[self.kept_col])
+        w = self._cost_shift(x)
+        objective = sol.objective + (0.0 if w is None else float(w @ b_e))
+        dual = sol.dual
+        if dual.size == len(self.kept_row):
+            dual = np.empty(len(x.b))
+            dual[self.kept_row] = sol.dual
+            y_e = -(self.G.T @ sol.dual)
+            feasible = sol.status.feasible
+            dual[self.pivot_row] = y_e if w is None or not feasible else y_e - w
+            dual = dual * x.e
+        return replace(sol, z=z * x.d, dual=dual, objective=objective)
+
+
+def _input_rows(p: ConeProgram, inputs: np.ndarray) -> np.ndarray:
+    """Rows of ``p`` whose entries are all on ``inputs`` columns."""
+    cols = np.repeat(np.arange(p.shape[1]), np.diff(p.A.indptr))
+    off = np.zeros(p.shape[0], bool)
+    off[p.A.indices[~inputs[cols]]] = True
+    return ~off
+
+
+def build(p: ConeProgram, el: Elimination, h: float) -> Condensing:
+    """The elimination ``el`` of ``p``, whose ``dt^2/2`` is ``h`` (s^2).
+
+    The pivot rows must be equalities whose entries on the eliminated
+    columns form an invertible block (`formulation.condensing_elimination`
+    gives a lower-triangular one of constants).
+    """
+    m, n = p.shape
+    pivot_row, elim_col = el.rows, el.cols
+    kept_row = np.setdiff1d(np.arange(m), pivot_row)
+    kept_col = np.setdiff1d(np.arange(n), elim_col)
+    input_row = _input_rows(p, el.inputs)
+    cols = np.repeat(np.arange(n), np.diff(p.A.indptr))
+    power = input_row[p.A.indices].astype(np.int8) - el.inputs[cols].astype(np.int8)
+    data = p.A.data  # the build's own time units: ratio 1
+    ids = _ids(p.A)
+    piv, rest = ids[pivot_row], ids[kept_row]
+    blocks = {
+        "De": piv[:, elim_col], "Dk": piv[:, kept_col],
+        "Re": rest[:, elim_col], "Rk": rest[:, kept_col],
+    }  # fmt: skip
+    blocks = {k: v.tocsr() for k, v in blocks.items()}
+    mats = {
+        k: sp.csr_matrix((data[_entry_ids(v)], v.indices, v.indptr), shape=v.shape)
+        for k, v in blocks.items()
+    }
+    De = mats["De"].tocsc()
+    H = sp.csr_matrix(sla.splu(De).solve(np.eye(De.shape[0])))
+    G = (mats["Re"] @ H).tocsc()
+    G.sort_indices()
+    # the condensed pattern: Rk's entries and every product G Dk could have
+    pattern = (abs(mats["Rk"]) + abs(G) @ abs(mats["Dk"])).tocsc()
+    pattern.sort_indices()
+    mc = len(kept_row)
+    pcols = np.repeat(np.arange(pattern.shape[1]), np.diff(pattern.indptr))
+    keys = pcols * mc + pattern.indices
+    # S: Rk's entries map one to one, each Dk entry (r, j) to -G[:, r] in column j
+    rk = blocks["Rk"].tocoo()
+    dk = blocks["Dk"].tocoo()
+    src, entry = _expand_columns(G, dk.row)
+    target = np.concatenate([rk.col * mc + rk.row, dk.col[src] * mc + G.indices[entry]])
+    source = np.concatenate([rk.data, dk.data[src]]).astype(np.int64) - 1
+    weight = np.concatenate([np.ones(rk.nnz), -G.data[entry]])
+    S = sp.csr_matrix(
+        (weight, (np.searchsorted(keys, target), source)), shape=(pattern.nnz, p.A.nnz)
+    )
+    Gc = G.tocoo()
+    Sb = sp.csr_matrix(
+        (np.concatenate([np.ones(mc), -Gc.data]),
+         (np.concatenate([np.arange(mc), Gc.row]),
+          np.concatenate([kept_row, pivot_row[Gc.col]]))),
+        shape=(mc, m),
+    )  # fmt: skip
+    keep_row = np.ones(m, bool)
+    keep_row[pivot_row] = False
+    A0 = sp.csc_matrix((S @ data, pattern.indices, pattern.indptr), pattern.shape)
+    program0 = ConeProgram(
+        P=None, q=p.q[kept_col], A=A0, b=Sb @ p.b,
+        n_zero=p.n_zero - len(pivot_row), n_nonneg=p.n_nonneg,
+        soc_dims=p.soc_dims, spans=spans_without(p.spans, keep_row),
+    )  # fmt: skip
+    fixed = np.concatenate([_entry_ids(blocks["De"]), _entry_ids(blocks["Re"])])
+    return Condensing(
+        kept_col=kept_col, elim_col=elim_col, kept_row=kept_row, pivot_row=pivot_row,
+        input_col=el.inputs, input_row=input_row, power=power, h0=h, fixed_ids=fixed,
+        fixed_vals=p.A.data[fixed].copy(), S=S, Sb=Sb, H=H, G=G.tocsr(),
+        dk_ids=_entry_ids(blocks["Dk"]), dk=blocks["Dk"], program0=program0,
+    )  # fmt: skip
+
+
+def choose(p: ConeProgram, eliminate: Eliminate, h: float) -> Condensing | None:
+    """The smallest condensing of ``p`` over `CANDIDATE_BLOCKS`, if it is worth it."""
+    if p.P is not None:
+        return None
+    best = None
+    for k in CANDIDATE_BLOCKS:
+        el = eliminate(p, k)
+        if el is None or not len(el.rows):
+            continue
+        c = build(p, el, h)
+        if best is None or c.size < best.size:
+            best = c
+    if best is None or best.size > WORTH * (p.A.nnz + p.shape[1]):
+        return None
+    return best
+
+
+def condensed_solve(
+    p: ConeProgram, slots: dict, eliminate: Eliminate, h: float, solve: Solve
+) -> ConeSolution:
+    """Solve ``p`` condensed when that is worth it for its structure, else as it is.
+
+    ``slots``: the solver slots of ``p``'s structure (the condensing is kept
+    there, its condensed solvers inside it); ``h``: the mission's
+    ``dt^2/2``, s^2; ``solve(program, slots)``: the backend's solve.
+    """
+    if _SLOT not in slots:
+        slots[_SLOT] = choose(p, eliminate, h)
+    c = slots[_SLOT]
+    if c is not None and not c.valid_for(p):
+        c = slots[_SLOT] = choose(p, eliminate, h)
+    if c is None:
+        return solve(p, slots)
+    x = c.scaled(p, h)
+    condensed = c.program(x)
+    sol = c.expand(x, solve(condensed, c.solvers))
+    if (
+        sol.status.feasible
+        and _equality_residual(p, sol.z) > VELOCITY_TOL * (2 * h) ** 0.5
+    ):
+        c.solvers = {}
+        again = c.expand(x, solve(condensed, c.solvers))
+        sol = replace(again, solve_s=again.solve_s + sol.solve_s)
+    return sol
+
+
+def _equality_residual(p: ConeProgram, z: np.ndarray) -> float:
+    """Largest ``|b - A z|`` over ``p``'s equality rows (zero cone), in their units."""
+    if not p.n_zero:
+        return 0.0
+    r = p.b - p.A @ z
+    return float(np.max(np.abs(r[: p.n_zero])))
