@@ -51,7 +51,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from offboard.planning.program import ConeProgram, spans_without
+from offboard.planning.program import ConeProgram, same_pattern, spans_without
 from offboard.planning.solution import ConeSolution
 
 CANDIDATE_BLOCKS = (16, 8)
@@ -189,10 +189,7 @@ class Condensing:
 
     def _dk(self, x: _Scaled) -> sp.csr_matrix:
         """``D_k`` (pivot rows on the kept variables), time-scaled."""
-        return sp.csr_matrix(
-            (x.a_data[self.dk_ids], self.dk.indices, self.dk.indptr),
-            shape=self.dk.shape,
-        )
+        return same_pattern(self.dk, x.a_data[self.dk_ids])
 
     def _cost_shift(self, x: _Scaled) -> np.ndarray | None:
         """``H' q_e`` (None when the eliminated variables cost nothing)."""
@@ -202,7 +199,7 @@ class Condensing:
     def program(self, x: _Scaled) -> ConeProgram:
         """The condensed program of the time-scaled data ``x``."""
         c0 = self.program0
-        A = sp.csc_matrix((self.S @ x.a_data, c0.A.indices, c0.A.indptr), c0.A.shape)
+        A = same_pattern(c0.A, self.S @ x.a_data)
         q = x.q[self.kept_col]
         w = self._cost_shift(x)
         if w is not None:

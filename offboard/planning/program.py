@@ -10,6 +10,7 @@ constraint they are about.
 
 from __future__ import annotations
 
+import copy
 import enum
 from dataclasses import dataclass
 
@@ -304,6 +305,18 @@ def spans_without(
     return tuple(out)
 
 
+def same_pattern(A: sp.spmatrix, data: np.ndarray) -> sp.spmatrix:
+    """``A``'s sparsity with ``data`` as its entries, without scipy's format checks.
+
+    A shallow copy (the index arrays shared) whose ``data`` is replaced:
+    the structure was checked when ``A`` was made, and the constructor's
+    checks cost 10 us a call, several times a plan (1.6 us this way).
+    """
+    out = copy.copy(A)
+    out.data = data
+    return out
+
+
 def with_data(
     program: ConeProgram,
     pattern: Pattern,
@@ -319,7 +332,7 @@ def with_data(
     """
     A = program.A
     data = pattern.units * coefficients[pattern.coefs]
-    A_new = sp.csc_matrix((data, A.indices, A.indptr), shape=A.shape)
+    A_new = same_pattern(A, data)
     return ConeProgram(
         P=program.P,
         q=q,

@@ -34,7 +34,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.sparse as sp
 
-from offboard.planning.program import BlockSpan, Cone, ConeProgram, spans_without
+from offboard.planning.program import (
+    BlockSpan,
+    Cone,
+    ConeProgram,
+    same_pattern,
+    spans_without,
+)
 from offboard.planning.solution import ConeSolution
 
 NEAR = 0.1
@@ -62,19 +68,14 @@ class _Reduced:
 
     keep_row: np.ndarray
     keep_entry: np.ndarray
-    indices: np.ndarray
-    indptr: np.ndarray
+    pattern: sp.csc_matrix
     spans: tuple[BlockSpan, ...]
     n_nonneg: int
     solvers: dict[object, object] = field(default_factory=dict)
 
     def program(self, p: ConeProgram) -> ConeProgram:
         """``p`` without the rows left out (its data, this structure)."""
-        m = int(self.keep_row.sum())
-        A = sp.csc_matrix(
-            (p.A.data[self.keep_entry], self.indices, self.indptr),
-            shape=(m, p.shape[1]),
-        )
+        A = same_pattern(self.pattern, p.A.data[self.keep_entry])
         return ConeProgram(
             P=p.P, q=p.q, A=A, b=p.b[self.keep_row], n_zero=p.n_zero,
             n_nonneg=self.n_nonneg, soc_dims=p.soc_dims, spans=self.spans,
@@ -92,7 +93,10 @@ def _reduce(p: ConeProgram, keep_row: np.ndarray) -> _Reduced:
     spans = spans_without(p.spans, keep_row)
     n_nonneg = sum(s.stop - s.start for s in spans if s.cone is Cone.NONNEG)
     indices = new_row[p.A.indices[keep_entry]].astype(p.A.indices.dtype)
-    return _Reduced(keep_row, keep_entry, indices, indptr, spans, n_nonneg)
+    pattern = sp.csc_matrix(
+        (p.A.data[keep_entry], indices, indptr), shape=(int(keep_row.sum()), n)
+    )
+    return _Reduced(keep_row, keep_entry, pattern, spans, n_nonneg)
 
 
 @dataclass
