@@ -38,13 +38,15 @@ _STATUS = {
 class QocoSettings:
     """QOCO's settings the planner sets.
 
-    ``tol`` is QOCO's abstol and reltol (its default, 1e-7: fuel within
-    ~1e-8 relative of Clarabel's at 1e-8 on the thesis missions, fewer
-    iterations); ``max_iter`` is low because QOCO cannot prove
+    ``tol`` is QOCO's abstol and reltol: 1e-8, not its default 1e-7, at
+    which a seeded mission's plan (screened, velocities recovered from the
+    positions' differences) was off the dynamics by 1.8e-6 m/s, over the
+    1e-6 every backend is checked to (4.2e-7 at 1e-8); ``max_iter`` is low
+    because QOCO cannot prove
     infeasibility (Clarabel answers then).
     """
 
-    tol: float = 1e-7
+    tol: float = 1e-8
     max_iter: int = 50
 
 
