@@ -8,6 +8,12 @@ kept there and a later program of the same sparsity goes through
 ``update_vector_data`` / ``update_matrix_data`` (no new setup). No warm
 start: QOCO's interior point starts from its own point every solve.
 
+QOCO 0.3.2's first solve of a new solver sometimes stops without an
+answer (``QOCO_MAX_ITER`` at 50 or 200 iterations, ``QOCO_NUMERICAL_ERROR``
+after 6, on table_4_2 at N = 200) where the next call on the same object
+solves in 17-18: a new solver that fails is called once more before the
+answer goes to Clarabel.
+
 QOCO has no infeasibility detection (``shared/notes/solvers.md`` §4, §7):
 an infeasible program runs to its iteration limit. So QOCO gets a small
 limit (``QocoSettings.max_iter``; a solvable plan takes 12-20) and any
@@ -96,13 +102,16 @@ def solve_qoco(
     key = ("qoco", settings)
     t0 = time.perf_counter()
     kept = None if slots is None else slots.get(key)
-    if kept is None or p.P is not None:
+    fresh = kept is None or p.P is not None
+    if fresh:
         kept = _setup(p, settings)
         if slots is not None and p.P is None:
             slots[key] = kept
     else:
         _update(kept, p)
     sol = kept.solver.solve()
+    if fresh and sol.status not in _STATUS:  # a new solver's first call: once more
+        sol = kept.solver.solve()
     solve_s = time.perf_counter() - t0
     status = _STATUS.get(sol.status)
     if status is None:  # no certificate from QOCO: Clarabel decides
