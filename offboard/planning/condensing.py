@@ -16,9 +16,9 @@ With few position rows (a screened program, `screening`) the condensed
 program's KKT system is smaller and Clarabel takes a quarter to a third
 less time (`tools/bench_planner.py`); with every room row (a first solve of
 a shape) a row per node per bound turns into a row on a block's inputs and
-condensing loses. So `condensed_solve` chooses ``K`` per program structure
-from the condensed size (`CANDIDATE_BLOCKS`) and condenses only when it
-shrinks the program by `WORTH`.
+condensing loses. So `condensed_solve` condenses a structure in blocks of
+`BLOCK_NODES` only when that shrinks the program by `WORTH`, estimated from
+the counts before anything is built and checked on the build.
 
 Every program of a structure is condensed in the time units of the one it
 was built for: with ``r = h / h0`` (``h = dt^2/2`` now and at the build),
@@ -44,20 +44,22 @@ program. An answer whose equalities are off by more than `VELOCITY_TOL`
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as sla
+from scipy.sparse import csgraph
 
 from offboard.planning.program import ConeProgram, same_pattern, spans_without
 from offboard.planning.solution import ConeSolution
 
-CANDIDATE_BLOCKS = (16, 8)
-"""Block lengths K (nodes) tried per structure; the smaller condensed size wins.
-Measured on the thesis missions' screened programs, N = 50 and 200: K = 12 to
-25 about equal (0.66-0.80 of the uncondensed solve), K = 8 0.74-0.85."""
+BLOCK_NODES = 16
+"""Block length K (nodes). Measured on the thesis missions' screened programs,
+N = 50 and 200, against the uncondensed solve: K = 12 to 25 about equal
+(0.66-0.80 of the time), K = 8 0.74-0.85, K = 3 0.9-1.0."""
 WORTH = 0.9
 """Condense when the condensed program's size (entries of ``A`` plus variables)
 is at most this share of the original's."""
@@ -84,11 +86,14 @@ class Elimination:
         cols: the eliminated variables (their block on ``rows`` invertible).
         inputs: (n,) bool, the columns in units of ``h`` in the time-scaled
             program (``u`` and ``sigma``).
+        spread: per eliminated column, how many kept variables it is a
+            combination of (for the size estimate before a build).
     """
 
     rows: np.ndarray
     cols: np.ndarray
     inputs: np.ndarray
+    spread: np.ndarray
 
 
 Eliminate = Callable[[ConeProgram, int], Elimination | None]
@@ -107,17 +112,50 @@ class _Scaled:
     e: np.ndarray
 
 
-def _ids(A: sp.csc_matrix) -> sp.csr_matrix:
-    """``A``'s pattern in CSR with each entry's index into ``A.data`` + 1 as value."""
-    ids = sp.csc_matrix(
-        (np.arange(1, A.nnz + 1, dtype=float), A.indices, A.indptr), shape=A.shape
-    )
-    return ids.tocsr()
+@dataclass(frozen=True)
+class _Part:
+    """The entries of ``A`` in one block of rows and columns, in block-local numbers.
+
+    ``ids``: each entry's index into ``A.data``.
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    ids: np.ndarray
+    shape: tuple[int, int]
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        """The block as CSR, its entries taken from ``data`` (an ``A.data``)."""
+        return sp.csr_matrix((data[self.ids], (self.rows, self.cols)), self.shape)
 
 
-def _entry_ids(block: sp.spmatrix) -> np.ndarray:
-    """The ``A.data`` indices of a submatrix of `_ids` (CSR order)."""
-    return block.tocsr().data.astype(np.int64) - 1
+def _parts(
+    A: sp.csc_matrix, row_groups: list[np.ndarray], col_groups: list[np.ndarray]
+) -> list[list[_Part]]:
+    """``A``'s entries split by groups of rows and of columns (each a partition).
+
+    ``parts[i][j]``: rows ``row_groups[i]`` (in that order) x columns
+    ``col_groups[j]``. One pass over the entries, no fancy indexing.
+    """
+    m, n = A.shape
+    row_of, row_pos = np.empty(m, np.int64), np.empty(m, np.int64)
+    for g, rows in enumerate(row_groups):
+        row_of[rows], row_pos[rows] = g, np.arange(len(rows))
+    col_of, col_pos = np.empty(n, np.int64), np.empty(n, np.int64)
+    for g, cols in enumerate(col_groups):
+        col_of[cols], col_pos[cols] = g, np.arange(len(cols))
+    r = A.indices
+    c = np.repeat(np.arange(n), np.diff(A.indptr))
+    group = row_of[r] * len(col_groups) + col_of[c]
+    out = []
+    for i, rows in enumerate(row_groups):
+        line = []
+        for j, cols in enumerate(col_groups):
+            ids = np.flatnonzero(group == i * len(col_groups) + j)
+            line.append(_Part(row_pos[r[ids]], col_pos[c[ids]], ids,
+                              (len(rows), len(cols))))  # fmt: skip
+        out.append(line)
+    return out
 
 
 def _expand_columns(
@@ -128,6 +166,69 @@ def _expand_columns(
     source = np.repeat(np.arange(len(cols)), lens)
     first = np.repeat(g.indptr[cols] - np.cumsum(lens) + lens, lens)
     return source, first + np.arange(lens.sum())
+
+
+_INVERSES: OrderedDict[bytes, sp.csr_matrix] = OrderedDict()
+"""Recent pivot-block inverses by content: one mission shape's structures (a
+screen growing its rows, the tf probes' shapes) share their pivot block."""
+_INVERSES_KEPT = 16
+_INVERSES_LOCK = threading.Lock()
+
+
+def _inverse_of(M: sp.csr_matrix) -> sp.csr_matrix:
+    """`_block_inverse` of ``M``, the last `_INVERSES_KEPT` distinct ones kept."""
+    M.sort_indices()
+    key = b"".join(
+        (np.asarray(M.shape).tobytes(), M.indptr.tobytes(), M.indices.tobytes(),
+         M.data.tobytes())
+    )  # fmt: skip
+    with _INVERSES_LOCK:
+        found = _INVERSES.get(key)
+        if found is not None:
+            _INVERSES.move_to_end(key)
+            return found
+    H = _block_inverse(M)
+    with _INVERSES_LOCK:
+        _INVERSES[key] = H
+        while len(_INVERSES) > _INVERSES_KEPT:
+            _INVERSES.popitem(last=False)
+    return H
+
+
+def _block_inverse(M: sp.csr_matrix) -> sp.csr_matrix:
+    """``M^-1`` for ``M`` block-diagonal up to a symmetric permutation.
+
+    The blocks are the connected components of ``M``'s pattern (with a
+    nonzero diagonal, so row ``i`` and column ``i`` are one node); blocks of
+    one size are inverted together (`numpy.linalg.inv` on a stack). For the
+    dynamics' pivots, one block per axis and node block: K - 2 positions.
+    """
+    n = M.shape[0]
+    count, label = csgraph.connected_components(M, directed=False)
+    order = np.argsort(label, kind="stable")
+    sizes = np.bincount(label, minlength=count)
+    start = np.concatenate([[0], np.cumsum(sizes)])
+    pos = np.empty(n, np.int64)
+    pos[order] = np.arange(n) - start[label[order]]
+    coo = M.tocoo()
+    rows, cols, vals = [], [], []
+    for size in np.unique(sizes):
+        comps = np.flatnonzero(sizes == size)
+        slot = np.full(count, -1)
+        slot[comps] = np.arange(len(comps))
+        mine = slot[label[coo.row]] >= 0
+        stack = np.zeros((len(comps), size, size))
+        stack[slot[label[coo.row[mine]]], pos[coo.row[mine]], pos[coo.col[mine]]] = (
+            coo.data[mine]
+        )
+        inv = np.linalg.inv(stack)  # inv[c, a, b]: column member a, row member b
+        members = order[start[comps][:, None] + np.arange(size)]
+        rows.append(np.broadcast_to(members[:, :, None], inv.shape).ravel())
+        cols.append(np.broadcast_to(members[:, None, :], inv.shape).ravel())
+        vals.append(inv.ravel())
+    r, c, v = (np.concatenate(x) for x in (rows, cols, vals))
+    nz = v != 0
+    return sp.csr_matrix((v[nz], (r[nz], c[nz])), shape=(n, n))
 
 
 @dataclass
@@ -248,36 +349,25 @@ def build(p: ConeProgram, el: Elimination, h: float) -> Condensing:
     cols = np.repeat(np.arange(n), np.diff(p.A.indptr))
     power = input_row[p.A.indices].astype(np.int8) - el.inputs[cols].astype(np.int8)
     data = p.A.data  # the build's own time units: ratio 1
-    ids = _ids(p.A)
-    piv, rest = ids[pivot_row], ids[kept_row]
-    blocks = {
-        "De": piv[:, elim_col], "Dk": piv[:, kept_col],
-        "Re": rest[:, elim_col], "Rk": rest[:, kept_col],
-    }  # fmt: skip
-    blocks = {k: v.tocsr() for k, v in blocks.items()}
-    mats = {
-        k: sp.csr_matrix((data[_entry_ids(v)], v.indices, v.indptr), shape=v.shape)
-        for k, v in blocks.items()
-    }
-    De = mats["De"].tocsc()
-    H = sp.csr_matrix(sla.splu(De).solve(np.eye(De.shape[0])))
-    G = (mats["Re"] @ H).tocsc()
+    (De, Dk), (Re, Rk) = _parts(p.A, [pivot_row, kept_row], [elim_col, kept_col])
+    H = _inverse_of(De.matrix(data))
+    G = (Re.matrix(data) @ H).tocsc()
     G.sort_indices()
-    # the condensed pattern: Rk's entries and every product G Dk could have
-    pattern = (abs(mats["Rk"]) + abs(G) @ abs(mats["Dk"])).tocsc()
-    pattern.sort_indices()
+    # A_c = Rk - G Dk entry by entry: Rk's entries one to one, each Dk entry
+    # (r, j) spread over -G[:, r] in column j; its pattern is every target
     mc = len(kept_row)
-    pcols = np.repeat(np.arange(pattern.shape[1]), np.diff(pattern.indptr))
-    keys = pcols * mc + pattern.indices
-    # S: Rk's entries map one to one, each Dk entry (r, j) to -G[:, r] in column j
-    rk = blocks["Rk"].tocoo()
-    dk = blocks["Dk"].tocoo()
-    src, entry = _expand_columns(G, dk.row)
-    target = np.concatenate([rk.col * mc + rk.row, dk.col[src] * mc + G.indices[entry]])
-    source = np.concatenate([rk.data, dk.data[src]]).astype(np.int64) - 1
-    weight = np.concatenate([np.ones(rk.nnz), -G.data[entry]])
-    S = sp.csr_matrix(
-        (weight, (np.searchsorted(keys, target), source)), shape=(pattern.nnz, p.A.nnz)
+    src, entry = _expand_columns(G, Dk.rows)
+    target = np.concatenate(
+        [Rk.cols * mc + Rk.rows, Dk.cols[src] * mc + G.indices[entry]]
+    )
+    keys, slot = np.unique(target, return_inverse=True)
+    source = np.concatenate([Rk.ids, Dk.ids[src]])
+    weight = np.concatenate([np.ones(len(Rk.ids)), -G.data[entry]])
+    S = sp.csr_matrix((weight, (slot, source)), shape=(len(keys), p.A.nnz))
+    indptr = np.zeros(len(kept_col) + 1, np.int64)
+    np.cumsum(np.bincount(keys // mc, minlength=len(kept_col)), out=indptr[1:])
+    pattern = sp.csc_matrix(
+        (np.ones(len(keys)), keys % mc, indptr), shape=(mc, len(kept_col))
     )
     Gc = G.tocoo()
     Sb = sp.csr_matrix(
@@ -294,30 +384,43 @@ def build(p: ConeProgram, el: Elimination, h: float) -> Condensing:
         n_zero=p.n_zero - len(pivot_row), n_nonneg=p.n_nonneg,
         soc_dims=p.soc_dims, spans=spans_without(p.spans, keep_row),
     )  # fmt: skip
-    fixed = np.concatenate([_entry_ids(blocks["De"]), _entry_ids(blocks["Re"])])
+    fixed = np.concatenate([De.ids, Re.ids])
+    # D_k as CSR whose data are its entries' ids into A.data (for `_dk`)
+    Dk_csr = sp.csr_matrix((Dk.ids + 1.0, (Dk.rows, Dk.cols)), Dk.shape)
     return Condensing(
         kept_col=kept_col, elim_col=elim_col, kept_row=kept_row, pivot_row=pivot_row,
         input_col=el.inputs, input_row=input_row, power=power, h0=h, fixed_ids=fixed,
         fixed_vals=p.A.data[fixed].copy(), S=S, Sb=Sb, H=H, G=G.tocsr(),
-        dk_ids=_entry_ids(blocks["Dk"]), dk=blocks["Dk"], program0=program0,
+        dk_ids=Dk_csr.data.astype(np.int64) - 1, dk=Dk_csr, program0=program0,
     )  # fmt: skip
 
 
+def _estimated_size(p: ConeProgram, el: Elimination) -> int:
+    """An upper bound of the condensed size (entries of ``A`` plus variables).
+
+    Every entry of a kept row on an eliminated column turns into
+    ``el.spread`` entries; the pivot rows and the eliminated columns go.
+    """
+    pivot = np.zeros(p.shape[0], bool)
+    pivot[el.rows] = True
+    spread = np.zeros(p.shape[1], np.int64)
+    spread[el.cols] = el.spread
+    cols = np.repeat(np.arange(p.shape[1]), np.diff(p.A.indptr))
+    kept = ~pivot[p.A.indices]
+    grow = spread[cols[kept]]
+    return int(np.sum(np.where(grow > 0, grow, 1))) + p.shape[1] - len(el.cols)
+
+
 def choose(p: ConeProgram, eliminate: Eliminate, h: float) -> Condensing | None:
-    """The smallest condensing of ``p`` over `CANDIDATE_BLOCKS`, if it is worth it."""
+    """The condensing of ``p`` in blocks of `BLOCK_NODES`, if it is worth it."""
     if p.P is not None:
         return None
-    best = None
-    for k in CANDIDATE_BLOCKS:
-        el = eliminate(p, k)
-        if el is None or not len(el.rows):
-            continue
-        c = build(p, el, h)
-        if best is None or c.size < best.size:
-            best = c
-    if best is None or best.size > WORTH * (p.A.nnz + p.shape[1]):
+    el = eliminate(p, BLOCK_NODES)
+    limit = WORTH * (p.A.nnz + p.shape[1])
+    if el is None or not len(el.rows) or _estimated_size(p, el) > limit:
         return None
-    return best
+    c = build(p, el, h)
+    return c if c.size <= limit else None
 
 
 def condensed_solve(

@@ -132,7 +132,9 @@ def condensing_elimination(p: ConeProgram, block_nodes: int) -> Elimination | No
     ``block_nodes``; the first two positions of each block are kept (they
     carry its position and velocity), the others are eliminated through the
     "dynamics" rows that fix them (row ``3 k + d`` fixes ``r_k+2`` along
-    ``d``), a lower-triangular block of 1, -2, 1. The inputs (``u``,
+    ``d``), a lower-triangular block of 1, -2, 1. A position ``j`` nodes into
+    its block becomes a combination of the block's two kept positions and
+    ``j`` inputs on its axis. The inputs (``u``,
     ``sigma``: every column after the positions) are the time-scaled ones.
     None when the program has no dynamics rows (a diagnosis probe without
     them) or the blocks are too short to eliminate anything.
@@ -147,7 +149,9 @@ def condensing_elimination(p: ConeProgram, block_nodes: int) -> Elimination | No
     rows = span.start + (3 * (node[:, None] - 2) + axis).ravel()
     cols = (3 * node[:, None] + axis).ravel()
     inputs = np.arange(p.shape[1]) >= Layout(steps).u0
-    return Elimination(rows, cols, inputs)
+    # r at offset j of its block: the block's two kept r and j inputs, one axis
+    spread = np.repeat(node % block_nodes + 2, 3)
+    return Elimination(rows, cols, inputs, spread)
 
 
 def waypoint_blocks(m: Mission) -> list[Block]:

@@ -178,7 +178,7 @@ class Screen:
         """
         r = z[: self.positions].reshape(-1, 3)
         extent = np.maximum(r.max(axis=0) - r.min(axis=0), 1e-3)
-        terms = abs(self._rows(p)) @ np.abs(z)
+        terms = same_pattern(self.pattern, np.abs(p.A.data[self.entries])) @ np.abs(z)
         box = self.col >= 0
         return NEAR * np.where(box, extent[self.col % 3], np.maximum(terms, 1e-5))
 

@@ -62,7 +62,7 @@ MISSIONS = feasible_missions()
 
 
 @pytest.mark.parametrize("m", MISSIONS, ids=lambda m: m.name)
-@pytest.mark.parametrize("block", condensing.CANDIDATE_BLOCKS)
+@pytest.mark.parametrize("block", [8, condensing.BLOCK_NODES])
 def test_condensed_optimum_is_the_full_programs(m, block):
     """Fuel to 1e-7, the full rows satisfied, duals stationary on every column.
 
@@ -70,7 +70,9 @@ def test_condensed_optimum_is_the_full_programs(m, block):
     relative here; the planner's own bound against CVXPY is 1e-6.
     """
     _, q, ref = screened(m)
-    c = build(q, condensing_elimination(q, block), h_of(m))
+    el = condensing_elimination(q, block)
+    c = build(q, el, h_of(m))
+    assert condensing._estimated_size(q, el) >= c.size  # the bound before a build
     x = c.scaled(q, h_of(m))
     cq = c.program(x)
     assert cq.shape[1] < q.shape[1] and cq.shape[0] < q.shape[0]
