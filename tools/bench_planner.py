@@ -43,7 +43,10 @@ the timing is ``time.perf_counter()`` around the call alone. A method with
 fewer repeats (``--loop-repeats`` for the slow loop formulation) just drops
 out of the later repetitions. Medians are reported; the script prints the
 targets with PASS/MISS next to them but always exits 0 (it is a benchmark,
-not a test).
+not a test). The targets are read on the round-robin figures (cold caches);
+the planner and ``cvxpy-vec`` are also timed back to back (`back_to_back`:
+the same call repeated with the collector off, as `timeit` does), which is
+what a replanning loop sees, and printed beside them.
 
 Usage::
 
@@ -122,6 +125,27 @@ def round_robin(
     return runs
 
 
+def back_to_back(call: Callable[[], Any], repeats: int) -> list[float]:
+    """Wall times (s) of ``repeats`` calls in a row, the collector off (timeit's way).
+
+    What a replanning loop sees: the planner's own caches warm. The
+    round-robin figures (`round_robin`, a `gc.collect()` and the other
+    methods between two calls) are the cold ones the targets are read on.
+    """
+    call()
+    gc.collect()
+    gc.disable()
+    try:
+        out = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            call()
+            out.append(time.perf_counter() - t0)
+        return out
+    finally:
+        gc.enable()
+
+
 def median_ms(values: list[float]) -> float:
     """Median of values in s, in ms."""
     return 1e3 * statistics.median(values)
@@ -196,12 +220,19 @@ def bench_fixed(m: Mission, n: int, repeats: int, loop_repeats: int) -> dict[str
         bad = {r.result.status for r in runs[name]} - {"optimal"}
         if bad:
             print(f"  warning: N={n} {name} status {sorted(bad)}", file=sys.stderr)
+    warm_ms = median_ms(back_to_back(lambda: offboard.plan(mn), repeats))
+    vec_warm_ms = median_ms(
+        back_to_back(lambda: cvxpy_oracle.solve_vectorised(mn), repeats)
+    )
     pl_ms = median_ms(walls(planner))
     loop_ms, vec_ms = median_ms(walls(loop)), median_ms(walls(vec))
     cold_ms, qoco_ms = median_ms(walls(runs["cold"])), median_ms(walls(runs["qoco"]))
     return {
         "steps": n,
         "planner_ms": pl_ms,
+        "planner_warm_ms": warm_ms,
+        "vec_warm_ms": vec_warm_ms,
+        "vec_over_planner_warm": vec_warm_ms / warm_ms,
         "cold_ms": cold_ms,
         "rows_ms": median_ms(walls(runs["rows"])),
         "qoco_ms": qoco_ms,
@@ -416,6 +447,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['vec_over_qoco']:>7.1f}x | {r['rel_obj_diff_vec']:>12.1e} "
             f"{r['rel_fuel_qoco']:>8.1e}",
             flush=True,
+        )
+    print("  back to back (the same call repeated, gc off, caches warm):")
+    for n in args.steps:
+        r = fixed[n]
+        print(
+            f"{n:>5} | planner {r['planner_warm_ms']:.2f} ms, cvxpy-vec "
+            f"{r['vec_warm_ms']:.1f} ms, vec/planner {r['vec_over_planner_warm']:.1f}x"
         )
     print(
         "  planner build/solve: formulation (a cached structure's data update) "
