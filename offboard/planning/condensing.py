@@ -39,7 +39,10 @@ program: ``z_e`` from the kept variables, the eliminated rows' duals from
 stationarity on ``z_e`` (``y_e = -H'(q_e + R_e' y)``), which also turns an
 infeasibility certificate of the condensed program into one of the full
 program. An answer whose equalities are off by more than `VELOCITY_TOL`
-``dt`` is solved again by a new solver.
+``dt`` is solved again by a new solver. A condensed solve that stops
+without an answer (Clarabel's ``InsufficientProgress`` or ``NumericalError``
+on condensed programs of tf probes just below the minimum, where the
+program as it is gives ``PrimalInfeasible``) is solved as it is.
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from offboard.planning.errors import SolverFailed
 from offboard.planning.program import ConeProgram, same_pattern, spans_without
 from offboard.planning.solution import ConeSolution
 
@@ -69,7 +73,9 @@ a dynamics row's residual over ``dt`` is the plan's velocity inconsistency.
 A solver kept across missions and tf values scales new data with its first
 program's equilibration; on condensed programs that left 5-10x a fresh
 solve's residual now and then (5e-7 m/s where a fresh solve gives 5e-8).
-Such an answer is solved again by a new solver, which is kept instead."""
+Such an answer of a kept solver is solved again by a new solver, which is
+kept instead; a new solver's answer stands (near tf_min every solver's is
+less accurate)."""
 _SLOT = "condensing"
 """The solver-slot key of a structure's `Condensing` (or None: not worth it)."""
 
@@ -441,11 +447,13 @@ def condensed_solve(
         return solve(p, slots)
     x = c.scaled(p, h)
     condensed = c.program(x)
-    sol = c.expand(x, solve(condensed, c.solvers))
-    if (
-        sol.status.feasible
-        and _equality_residual(p, sol.z) > VELOCITY_TOL * (2 * h) ** 0.5
-    ):
+    fresh = not c.solvers  # a new solver: nothing better to ask
+    try:
+        sol = c.expand(x, solve(condensed, c.solvers))
+    except SolverFailed:  # the program as it is, on its structure's own solver
+        return solve(p, slots)
+    tol = VELOCITY_TOL * (2 * h) ** 0.5
+    if not fresh and sol.status.feasible and _equality_residual(p, sol.z) > tol:
         c.solvers = {}
         again = c.expand(x, solve(condensed, c.solvers))
         sol = replace(again, solve_s=again.solve_s + sol.solve_s)

@@ -20,7 +20,9 @@ speed. `Screen` keeps, per mission shape (in its `parametric.Workspace`),
 the rows to keep: none known before the first solve of the shape (a
 full solve); then every box row that came within `NEAR` of the plan's
 extent of being active in any solve so far, and every pointing row within
-`NEAR` of its terms' size. A screened optimum that
+`NEAR` of its terms' size (once one pointing row is missed, all of them:
+the nodes where the tilt binds move with tf, and each miss costs a full
+solve). A screened optimum that
 violates a row left out is thrown away, the full program solved instead
 (the kept full solver), and the rows it needs added; after `MAX_MISSES`
 such misses a shape is no longer screened. The kept set only grows, so its
@@ -222,6 +224,8 @@ class Screen:
         self.misses += 1
         full = solve(p, full_slots)
         if full.status.feasible:
+            if np.any(bad & (self.col < 0)):  # the tilt binds: keep all its rows
+                bad = bad | (self.col < 0)
             self._learn(p, full.z, also=bad)
         return replace(full, solve_s=full.solve_s + sol.solve_s)
 

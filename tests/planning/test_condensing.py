@@ -20,6 +20,7 @@ from offboard.mission.model import Waypoint
 from offboard.planning import condensing
 from offboard.planning.backends.clarabel_ import ClarabelSettings, solve_clarabel
 from offboard.planning.condensing import build, choose, condensed_solve
+from offboard.planning.errors import SolverFailed
 from offboard.planning.formulation import build_program, condensing_elimination
 from offboard.planning.parametric import PROGRAMS
 from offboard.planning.screening import Screen, _reduce
@@ -158,24 +159,50 @@ def test_the_planner_condenses_screened_solves_and_matches_every_row():
 
 
 def test_an_inaccurate_kept_answer_is_solved_again_by_a_new_solver():
-    """An answer over the equality tolerance is re-solved; the new solver is kept."""
+    """A kept solver's answer over the equality tolerance is re-solved afresh.
+
+    The new solver is kept instead; a new solver's own answer stands.
+    """
     m = MISSIONS[2]
     _, q, _ = screened(m)
     calls = []
+    spoil = {"next": False}
 
     def solve(p, slots):
         sol = solve_clarabel(p, ClarabelSettings(), slots)
         calls.append(id(slots))
-        if len(calls) == 1:  # the first answer off the equalities by 1e-3
+        if spoil["next"]:  # this answer off the equalities by 1e-3
+            spoil["next"] = False
             z = sol.z.copy()
             z[3] += 1e-3  # r_1: in the start-velocity rows
             return dataclasses.replace(sol, z=z)
         return sol
 
     slots: dict = {}
+    condensed_solve(q, slots, condensing_elimination, h_of(m), solve)
+    assert len(calls) == 1  # a new solver's answer stands
+    spoil["next"] = True
     sol = condensed_solve(q, slots, condensing_elimination, h_of(m), solve)
     c = slots["condensing"]
-    assert len(calls) == 2 and calls[0] != calls[1]
+    assert len(calls) == 3 and calls[1] != calls[2]
     assert c.solvers, "the second solver is the one kept"
     eq = np.abs((q.b - q.A @ sol.z)[: q.n_zero]).max()
     assert eq <= condensing.VELOCITY_TOL * m.dt
+
+
+def test_a_failed_condensed_solve_is_solved_as_it_is():
+    """A condensed solve without an answer: the program itself, on its own slots."""
+    m = MISSIONS[2]
+    _, q, ref = screened(m)
+    seen = []
+
+    def solve(p, slots):
+        seen.append(p.shape)
+        if p.shape != q.shape:  # the condensed program
+            raise SolverFailed("clarabel", "InsufficientProgress", p)
+        return solve_clarabel(p, ClarabelSettings(), slots)
+
+    slots: dict = {}
+    sol = condensed_solve(q, slots, condensing_elimination, h_of(m), solve)
+    assert seen[0] != q.shape and seen[1] == q.shape
+    assert abs(sol.objective - ref.objective) <= 1e-7 * abs(ref.objective)

@@ -175,6 +175,24 @@ def test_qoco_answers_infeasible_missions_through_clarabel():
     assert not sol.status.feasible
 
 
+def test_qoco_answers_itself_on_its_new_solvers_at_n_200():
+    """Table 4.2 at N = 200: every plan QOCO's own answer, also on a new solver.
+
+    The first plan sets up the full structure's solver, the second the
+    screened structure's; QOCO 0.3.2 stalled on that first call (50
+    iterations) and solved on the next: without the second call the plan
+    came from Clarabel ("qoco:QOCO_MAX_ITER -> clarabel:Solved").
+    """
+    PROGRAMS.clear()
+    m = offboard.load_mission("table_4_2").with_steps(200)
+    s = offboard.PlannerSettings(backend="qoco")
+    ref = offboard.plan(m, FULL)
+    for _ in range(3):
+        p = offboard.plan(m, s)
+        assert p.stats.solver_status == "QOCO_SOLVED"
+        assert p.fuel == pytest.approx(ref.fuel, rel=TOL)
+
+
 @pytest.mark.parametrize("mode", [TimeMode.MIN_TIME, TimeMode.MIN_FUEL])
 @pytest.mark.parametrize("backend", ["clarabel", "qoco"])
 def test_searches_reuse_the_structure_and_find_the_same_tf(mode, backend):
