@@ -42,7 +42,9 @@ program. An answer whose equalities are off by more than `VELOCITY_TOL`
 ``dt`` is solved again by a new solver. A condensed solve that stops
 without an answer (Clarabel's ``InsufficientProgress`` or ``NumericalError``
 on condensed programs of tf probes just below the minimum, where the
-program as it is gives ``PrimalInfeasible``) is solved as it is.
+program as it is gives ``PrimalInfeasible``) is solved as it is, and so is
+every later program of that structure (a tf search's infeasible probes would
+each pay a failed condensed solve first).
 """
 
 from __future__ import annotations
@@ -450,7 +452,8 @@ def condensed_solve(
     fresh = not c.solvers  # a new solver: nothing better to ask
     try:
         sol = c.expand(x, solve(condensed, c.solvers))
-    except SolverFailed:  # the program as it is, on its structure's own solver
+    except SolverFailed:  # as it is from now on, on the structure's own solver
+        slots[_SLOT] = None
         return solve(p, slots)
     tol = VELOCITY_TOL * (2 * h) ** 0.5
     if not fresh and sol.status.feasible and _equality_residual(p, sol.z) > tol:
