@@ -42,7 +42,7 @@ def screened(m: offboard.Mission):
     sol = solve_clarabel(p, TIGHT)
     screen = Screen.of(p, 3 * (m.steps + 1))
     keep_row = np.ones(p.shape[0], bool)
-    near = screen.slack(p, sol.z) <= screen._threshold(sol.z)
+    near = screen.slack(p, sol.z) <= screen._threshold(p, sol.z)
     keep_row[screen.rows[~near]] = False
     return p, _reduce(p, keep_row).program(p), sol
 

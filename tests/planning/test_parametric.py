@@ -18,7 +18,7 @@ import dataclasses
 import numpy as np
 import pytest
 from cvxpy_oracle import residuals, solve_loop, solve_vectorised
-from generated_missions import PROFILES, generated
+from generated_missions import PROFILES, generated, limits
 
 import offboard
 from offboard.mission.model import Mission, TimeMode
@@ -295,6 +295,38 @@ def test_shipped_missions_leave_rows_out_and_match(name):
     assert screen.keep is not None and screen.keep.sum() < 0.5 * screen.rows.size
     assert screen.misses == 0
     assert_optimum_of_full_program(m, screened, full)
+
+
+def pointing_kept(m) -> np.ndarray:
+    """Which pointing rows the screen of ``m``'s shape keeps."""
+    screen = workspace_of(m).screen
+    return screen.keep[screen.col < 0]
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_tilt_rows_are_left_out_until_the_tilt_limit_binds(profile):
+    """Table 4.2 never reaches its tilt limit: its pointing rows are left out.
+
+    With the limit lowered until the plan rides it, the rows that bind are
+    kept (or found missing and added) and the optimum is the full program's.
+    """
+    PROGRAMS.clear()
+    m = dataclasses.replace(
+        offboard.load_mission("table_4_2").with_steps(40), vehicle=limits(profile, 45)
+    )
+    offboard.plan(m)
+    offboard.plan(m)
+    assert not np.any(pointing_kept(m))
+    tilts = []
+    for tilt in (20.0, 10.0):  # the plan tilts 10.6 deg with a limit of 20
+        low = dataclasses.replace(m, vehicle=limits(profile, tilt))
+        full = offboard.plan(low, FULL)
+        screened = offboard.plan(low)
+        assert_optimum_of_full_program(low, screened, full)
+        a = screened.accel
+        tilts.append(np.arccos(a[:, 2] / np.linalg.norm(a, axis=1)).max())
+    assert np.degrees(tilts[-1]) == pytest.approx(10.0, abs=0.05)  # it binds
+    assert np.any(pointing_kept(m))
 
 
 def test_a_needed_row_left_out_is_caught_and_the_full_program_solved():
