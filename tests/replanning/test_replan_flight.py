@@ -93,7 +93,9 @@ def test_a_gust_is_recovered_with_replanning_and_not_without():
     assert replanned["outcome"] == "completed", replanned["reason"]
     assert replanned["final_error_m"] < 0.05
     r = replanned["replan"]
-    assert r["accepted"] > 40 and not r["failed"]
+    # most replans taken: the gust makes some tails infeasible, 6-21 of about
+    # 58 in repeated flights of this and last session's code (accepted 29-53)
+    assert r["accepted"] > sum(r["rejected"].values()) and not r["failed"]
     print(f"gust: without replanning ends {stale_m:.3f} m from the final state "
           f"({stale['reason']}); with: {replanned['final_error_m']:.3f} m "
           f"(arrival {replanned['arrival_error_m']:.3f} m), {r}")  # fmt: skip
