@@ -9,13 +9,16 @@ with the Clarabel SOCP backend and once with the warm-started QP backend
 the latency of every replan attempt (median, p99, max, in wall ms: the
 runner measures on the vehicle clock, divided here by the speed-up), the
 misses of the 50 ms deadline (vehicle time), the setpoint rate and worst
-lateness, and the fuel of the accepted replans against Clarabel's optimum
-of the same remaining missions, re-solved afterwards in this process.
+lateness, the replans whose shape was prepared ahead (``prep``, of all
+attempts; the others built their structure in flight), and the fuel of
+the accepted replans against Clarabel's optimum of the same remaining
+missions, re-solved afterwards in this process.
 
     python tools/bench_replan.py [--speed 1] [--missions table_4_2 table_4_3]
                                  [--steps 30 50] [--backends clarabel qpsolvers]
 
-Targets: p99 <= 25 ms, zero missed deadlines at 20 Hz.
+Targets: p99 <= 25 ms, zero missed deadlines at 20 Hz (the planner's issue
+asks p99 <= 5 ms at N = 50).
 
 First, without a SITL (``--offline-runs``, 0 to skip): the replanner's solve
 path alone, in this process, at N = 50 on each mission: a `Replanner` is
@@ -159,7 +162,7 @@ def main() -> None:
           "latencies in wall ms")  # fmt: skip
     print(f"{'mission':10s} {'N':>3s} {'backend':14s} {'outcome':10s} {'acc':>4s} "
           f"{'rejected':24s} {'med':>6s} {'p99':>6s} {'max':>6s} {'miss':>4s} "
-          f"{'Hz':>5s} {'late':>5s} {'fuel/clar':>9s}")  # fmt: skip
+          f"{'Hz':>5s} {'late':>5s} {'fuel/clar':>9s} {'prep':>7s}")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.missions:
             for steps in args.steps:
@@ -179,7 +182,9 @@ def main() -> None:
                           f"{wall.max():6.1f} {r.get('deadline_misses', 0):4d} "
                           f"{loop.get('rate_hz', float('nan')):5.1f} "
                           f"{loop.get('late_max_ms', float('nan')):5.0f} "
-                          f"{ratio:9.4f}", flush=True)  # fmt: skip
+                          f"{ratio:9.4f} "
+                          f"{r.get('prepared', 0):3d}/{r.get('attempts', 0):<3d}",
+                          flush=True)  # fmt: skip
     print("targets: p99 <= 25 ms, zero missed deadlines at 20 Hz")
 
 

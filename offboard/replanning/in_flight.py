@@ -24,12 +24,16 @@ Each replan (every ``1 / rate_hz`` vehicle s in the mission segment):
    plan flies until then) and the hold and landing move with its end;
    a landing whose start moved is planned again when the hold begins.
 
-Between replans (a tick with no replan due), the replanner prepares the
-next one (`Replanner.prepare`): it plans the tail of the current plan from
-the switch time expected next, once per remaining-mission shape, so the
+Between replans (a tick with no replan due), and for the first replan
+during the take-off, the replanner prepares the next one
+(`Replanner.prepare`): it plans the tail of the current plan from the
+switch times expected next, once per remaining-mission shape, so the
 replan itself finds that shape's structure, solver and screened rows kept
 and is a data update (without a target: a target's final state is not
-known ahead).
+known ahead). It prepares the node due and, when the replan's tick may
+come late enough to cross to the next node, that one too: on Table 4.3 (a
+node every 80 ms, a replan every 50) one replan in five crossed and built
+its structure in flight, which was the p99 (15 ms against 7).
 
 After ``max_failures`` rejections in a row the mission is abandoned: hold
 where the estimate is for the hold time, land, and end with
@@ -115,6 +119,21 @@ class FlightReplanning:
         recent = self.replanner.latencies_s[-20:]
         return (max(recent) if recent else self._period) + tick_s
 
+    def _prepare(self, tick_s: float) -> None:
+        """Prepare the switch nodes the next replan may take, one plan per tick.
+
+        The next replan runs on the first tick at or after its due time, so
+        it looks for its switch node from up to one tick later than due: when
+        that crosses a node of the plan (a node every ``dt``, ticks every
+        ``tick_s``: about ``tick_s / dt`` of the replans), both nodes' shapes
+        are prepared.
+        """
+        lead = self._lead_s(tick_s)
+        earliest = self._next_mt + lead
+        for t in (earliest, earliest + tick_s):
+            if self.replanner.prepare(self.replanner.switch_time(t)):
+                return
+
     def step(
         self,
         ft: float,
@@ -138,12 +157,13 @@ class FlightReplanning:
         if segment == "mission" and not self.failed:
             self._account_target(t, estimate)
         if self.done or self.failed or segment != "mission":
+            if self.target is None and not self.results and ft < self.mission_start_ft:
+                self._prepare(tick_s)  # the first replan, during the take-off
             return None
         mt = ft - self.mission_start_ft
         if mt < self._next_mt:
             if self.target is None:  # idle: warm the planner for the next replan
-                lead = self._lead_s(tick_s)
-                self.replanner.prepare(self.replanner.switch_time(self._next_mt + lead))
+                self._prepare(tick_s)
             return None
         self._next_mt = mt + self._period
         switch = self.replanner.switch_time(mt + self._lead_s(tick_s))

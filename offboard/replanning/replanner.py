@@ -214,6 +214,8 @@ class Replanner:
         self.clipped_final = 0
         self.clipped_start = 0
         self._prepared: set[tuple[float, int]] = set()
+        self.prepared_replans = 0
+        """Replans whose remaining-mission shape `prepare` had planned ahead."""
 
     @property
     def failed(self) -> bool:
@@ -274,6 +276,7 @@ class Replanner:
         tries = [horizon]
         steps = remaining_steps(horizon, self.plan.dt)
         counts = [steps]
+        self.prepared_replans += (base.tf, steps) in self._prepared
         if self.settings.arrival is Arrival.MIN and arrival_t is None:
             step = self.settings.min_time_step  # same N: the step scales
             tries = [horizon * (1 - step), horizon, horizon * (1 + step)]
@@ -384,6 +387,7 @@ class Replanner:
             "accepted": self.accepted,
             "rejected": {r: self.rejected.get(r, 0) for r in REASONS},
             "attempts": len(lat),
+            "prepared": self.prepared_replans,
             "clipped_final": self.clipped_final,
             "clipped_start": self.clipped_start,
         }

@@ -3,6 +3,7 @@
 import dataclasses
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from pymavlink.dialects.v20 import common
 from offboard.cli.fly import replan_settings
 from offboard.cli.main import build_parser
 from offboard.errors import InputError
-from offboard.flight_plan import with_margins
+from offboard.flight_plan import build_flight, with_margins
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.mission.file import load_mission
 from offboard.mission.model import TimeMode
@@ -26,6 +27,7 @@ from offboard.replanning import (
     remaining_mission,
     splice_start,
 )
+from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import follow_target_message, target_from_message
 from protocol.codec import Codec
 
@@ -77,6 +79,37 @@ def test_prepare_warms_the_next_replan_and_changes_nothing(flown, k):
     assert result.accepted and unprepared.accepted
     assert result.plan.fuel == pytest.approx(unprepared.plan.fuel, rel=1e-6)
     assert np.abs(result.plan.position - unprepared.plan.position).max() < 1e-4
+
+
+def test_in_flight_replans_find_their_shapes_prepared():
+    """Every replan of an undisturbed flight, the first included, is a data update.
+
+    Drives `FlightReplanning` as the runner does (a tick every 10 ms of
+    vehicle time, the estimate on the flight plan, latencies on the wall
+    clock) through the take-off and 1.5 s of Table 4.3's mission: a node
+    every 80 ms and a replan every 50 ms, so both the switch node due and
+    the next one, which a replan's tick crosses to when it comes late
+    enough, occur. Before the take-off prepared the first replan and idle
+    ticks both nodes, one replan in five built its structure in flight.
+    """
+    m = with_margins(load_mission("table_4_3"), 0.1, math.radians(5.0))
+    p = plan(m)
+    flight = build_flight(m, p, m.start_position - np.array([0.0, 0.0, 0.3]))
+    fr = FlightReplanning(m, m, p, flight, ReplanSettings(), time.perf_counter)
+    tick = 0.01
+
+    def estimate(t: float) -> SimpleNamespace:
+        ref = flight.reference(t)  # vehicle time = flight time here
+        return SimpleNamespace(position_world=ref.position, velocity_world=ref.velocity)
+
+    end = flight.segment("mission").start_t + 1.5
+    for k in range(round(end / tick)):
+        new = fr.step(k * tick, k * tick, estimate, flight, tick)
+        flight = flight if new is None else new
+    r = fr.replanner
+    assert len(r.latencies_s) >= 25 and r.accepted == len(r.latencies_s)
+    assert r.prepared_replans == len(r.latencies_s)
+    assert fr.summary()["prepared"] == r.prepared_replans
 
 
 def test_prepare_past_the_horizon_does_nothing(flown):
