@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TypeVar
 
@@ -178,8 +179,8 @@ class Mission:
         if self.start_accel is not None:
             object.__setattr__(self, "start_accel", _frozen(self.start_accel))
             a = self.start_accel
-            ok = a.shape == (3,) and bool(np.all(np.isfinite(a)))
-            _check(ok, "start_accel", a.tolist(), "3 finite components, m/s^2")
+            ok = a.shape == (3,) and bool(np.isfinite(a).all())
+            _check(ok, "start_accel", a.tolist, "3 finite components, m/s^2")
         validate(self)
 
     @property
@@ -248,9 +249,22 @@ def _frozen(values: object) -> np.ndarray:
     return array
 
 
-def _check(ok: bool, key: str, value: object, expected: str) -> None:
+def _check(
+    ok: bool,
+    key: str,
+    value: object | Callable[[], object],
+    expected: str | Callable[[], str],
+) -> None:
+    """Raise `MissionError` unless ``ok``.
+
+    ``value`` and ``expected`` may be given as callables, called only when
+    the check fails: the messages that list arrays cost more than the
+    checks themselves, and a replan validates a mission twenty times a
+    second.
+    """
     if not ok:
-        raise MissionError(key, value, expected)
+        v = value() if callable(value) else value
+        raise MissionError(key, v, expected() if callable(expected) else expected)
 
 
 def _listed(a: np.ndarray) -> list[float | str]:
@@ -268,23 +282,21 @@ def validate(m: Mission) -> None:
     )
     for name in _VECTOR_FIELDS:
         value = getattr(m, name)
-        _check(value.shape == (3,), name, value.tolist(), "3 components")
+        _check(value.shape == (3,), name, value.tolist, "3 components")
     check_limits(m)
     _check_bounds("[room]", m.room_lower, m.room_upper)
     for key in ("start", "final"):
         pos, vel = getattr(m, f"{key}_position"), getattr(m, f"{key}_velocity")
-        _check(
-            bool(np.all(np.isfinite(pos))), f"[{key}].position", pos.tolist(), "numbers"
-        )
-        _check(
-            bool(np.all(np.isfinite(vel))), f"[{key}].velocity", vel.tolist(), "numbers"
-        )
-        inside = np.all((m.room_lower <= pos) & (pos <= m.room_upper))
+        _check(bool(np.isfinite(pos).all()), f"[{key}].position", pos.tolist, "numbers")
+        _check(bool(np.isfinite(vel).all()), f"[{key}].velocity", vel.tolist, "numbers")
+        inside = ((m.room_lower <= pos) & (pos <= m.room_upper)).all()
         _check(
             bool(inside),
             f"[{key}].position",
-            pos.tolist(),
-            f"inside the room {_listed(m.room_lower)} .. {_listed(m.room_upper)}",
+            pos.tolist,
+            lambda: (
+                f"inside the room {_listed(m.room_lower)} .. {_listed(m.room_upper)}"
+            ),
         )
     for i, w in enumerate(m.waypoints):
         _check_waypoint(m, i, w)
@@ -327,7 +339,7 @@ def check_limits(m: Mission) -> None:
         )
     coordinates = _coordinates(m)
     every = np.concatenate([x.ravel() for _, x in coordinates])
-    if np.any(np.abs(every[np.isfinite(every)]) > limits.MAX_COORDINATE_M):
+    if (np.abs(every[np.isfinite(every)]) > limits.MAX_COORDINATE_M).any():
         for key, x in coordinates:  # the first one out, for the message
             _check(
                 not np.any(np.abs(x[np.isfinite(x)]) > limits.MAX_COORDINATE_M),
@@ -338,9 +350,9 @@ def check_limits(m: Mission) -> None:
     for key, v in (("[start].velocity", m.start_velocity),
                    ("[final].velocity", m.final_velocity)):  # fmt: skip
         _check(
-            not np.any(np.abs(v) > limits.MAX_SPEED_M_S),
+            not (np.abs(v) > limits.MAX_SPEED_M_S).any(),
             key,
-            v.tolist(),
+            v.tolist,
             f"components within +-{limits.MAX_SPEED_M_S:g} m/s {_LIMITS}",
         )
     _check_thrust_to_weight(m.vehicle, float(np.linalg.norm(m.gravity)))
@@ -430,24 +442,24 @@ def _check_obstacle(m: Mission, i: int, o: Box | Cylinder) -> None:
         _check(
             float(o.signed_distance(pos)) > 0,
             f"[{end}].position",
-            pos.tolist(),
+            pos.tolist,
             f"outside {key} ({describe_obstacle(o)})",
         )
 
 
 def _check_bounds(key: str, lower: np.ndarray, upper: np.ndarray) -> None:
     _check(
-        not bool(np.any(np.isnan(lower) | np.isnan(upper))),
+        not bool((np.isnan(lower) | np.isnan(upper)).any()),
         f"{key}.lower/upper",
-        [_listed(lower), _listed(upper)],
+        lambda: [_listed(lower), _listed(upper)],
         "numbers or 'free'",
     )
     bad = lower > upper
     _check(
-        not bool(np.any(bad)),
+        not bool(bad.any()),
         f"{key}.lower",
-        _listed(lower),
-        f"<= upper = {_listed(upper)} in every component",
+        lambda: _listed(lower),
+        lambda: f"<= upper = {_listed(upper)} in every component",
     )
 
 
@@ -455,21 +467,26 @@ def _check_waypoint(m: Mission, i: int, w: Waypoint) -> None:
     key = f"[[waypoints]][{i}]"
     _check(0 <= w.time <= m.tf, f"{key}.time", w.time, f"a time in [0, tf = {m.tf}] s")
     pos = np.asarray(w.position)
-    _check(pos.shape == (3,), f"{key}.position", pos.tolist(), "3 components")
+    _check(pos.shape == (3,), f"{key}.position", pos.tolist, "3 components")
     fixed = ~np.isnan(pos)
-    _check(bool(np.any(fixed)), f"{key}.position", _listed(pos), "a fixed component")
     _check(
-        not bool(np.any(np.isinf(pos))),
+        bool(fixed.any()),
         f"{key}.position",
-        _listed(pos),
+        lambda: _listed(pos),
+        "a fixed component",
+    )
+    _check(
+        not bool(np.isinf(pos).any()),
+        f"{key}.position",
+        lambda: _listed(pos),
         "finite or free",
     )
     inside = (m.room_lower[fixed] <= pos[fixed]) & (pos[fixed] <= m.room_upper[fixed])
     _check(
-        bool(np.all(inside)),
+        bool(inside.all()),
         f"{key}.position",
-        _listed(pos),
-        f"inside the room {_listed(m.room_lower)} .. {_listed(m.room_upper)}",
+        lambda: _listed(pos),
+        lambda: f"inside the room {_listed(m.room_lower)} .. {_listed(m.room_upper)}",
     )
 
 

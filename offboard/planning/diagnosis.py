@@ -28,7 +28,7 @@ import numpy as np
 from offboard.mission.model import Mission, TimeMode
 from offboard.planning.conflict import Conflict
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
-from offboard.planning.grid import waypoint_node, window_nodes
+from offboard.planning.grid import waypoint_node, window_span
 from offboard.planning.physical import physical_conflicts
 
 Feasible = Callable[[Mission, frozenset[str]], bool]
@@ -110,21 +110,25 @@ def _geometric_conflicts(m: Mission) -> list[tuple[str, ...]]:
     n = m.steps
     found: list[tuple[str, ...]] = []
     corridors = distinct_corridors(m)
-    nodes = {j: window_nodes(c.start, c.end, m.dt, n)
-             for j in corridors for c in (m.corridors[j],)}  # fmt: skip
+    span = {j: window_span(c.start, c.end, m.dt, n)
+            for j in corridors for c in (m.corridors[j],)}  # fmt: skip
+
+    def holds(j: int, k: int) -> bool:  # corridor j holds at node k
+        return span[j][0] <= k <= span[j][1]
+
     for jj, j in enumerate(corridors):
         c = m.corridors[j]
-        if 0 in nodes[j] and _outside(m.start_position, c.lower, c.upper):
+        first, last = span[j]
+        if holds(j, 0) and _outside(m.start_position, c.lower, c.upper):
             found.append((f"corridor[{j}]", "start"))
-        if n in nodes[j] and _outside(m.final_position, c.lower, c.upper):
+        if holds(j, n) and _outside(m.final_position, c.lower, c.upper):
             found.append((f"corridor[{j}]", "final"))
-        inner = nodes[j][(nodes[j] > 0) & (nodes[j] < n)]
-        if inner.size and np.any(
+        if max(first, 1) <= min(last, n - 1) and np.any(
             np.maximum(c.lower, m.room_lower) > np.minimum(c.upper, m.room_upper)
         ):
             found.append((f"corridor[{j}]", "room"))
         for i in corridors[:jj]:
-            if np.intersect1d(nodes[i], nodes[j]).size and np.any(
+            if max(first, span[i][0]) <= min(last, span[i][1]) and np.any(
                 np.maximum(c.lower, m.corridors[i].lower)
                 > np.minimum(c.upper, m.corridors[i].upper)
             ):
@@ -138,7 +142,7 @@ def _geometric_conflicts(m: Mission) -> list[tuple[str, ...]]:
             found.append((f"waypoint[{j}]", ends[k][0]))
         for i in corridors:
             c = m.corridors[i]
-            if k in nodes[i] and _outside(w.position, c.lower, c.upper):
+            if holds(i, k) and _outside(w.position, c.lower, c.upper):
                 found.append((f"waypoint[{j}]", f"corridor[{i}]"))
         for i in waypoints[:jj]:
             other = m.waypoints[i]

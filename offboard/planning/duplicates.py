@@ -13,7 +13,7 @@ nodes measure each once (`offboard.planning.checks`).
 from __future__ import annotations
 
 from offboard.mission.model import Mission
-from offboard.planning.grid import waypoint_node, window_nodes
+from offboard.planning.grid import waypoint_node, window_span
 
 
 def distinct_corridors(m: Mission) -> list[int]:
@@ -24,8 +24,9 @@ def distinct_corridors(m: Mission) -> list[int]:
     seen: set[tuple[int, int, bytes, bytes]] = set()
     keep = []
     for j, c in enumerate(m.corridors):
-        nodes = window_nodes(c.start, c.end, m.dt, m.steps)
-        first, last = (int(nodes[0]), int(nodes[-1])) if nodes.size else (1, 0)
+        first, last = window_span(c.start, c.end, m.dt, m.steps)
+        if first > last:
+            first, last = 1, 0  # no node: every empty window is one key
         key = (first, last, c.lower.tobytes(), c.upper.tobytes())
         if key not in seen:
             seen.add(key)

@@ -35,7 +35,7 @@ import numpy as np
 from offboard.mission.model import Mission
 from offboard.planning.condensing import Elimination
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
-from offboard.planning.grid import waypoint_node, window_nodes
+from offboard.planning.grid import waypoint_node, window_nodes, window_span
 from offboard.planning.program import (
     Block,
     Cone,
@@ -318,7 +318,8 @@ def _waypoint_rhs(m: Mission, j: int) -> np.ndarray:
 def _corridor_rhs(m: Mission, j: int) -> np.ndarray:
     """``b`` of corridor ``j`` over the nodes of its window, m."""
     c = m.corridors[j]
-    count = len(window_nodes(c.start, c.end, m.dt, m.steps))
+    first, last = window_span(c.start, c.end, m.dt, m.steps)
+    count = max(0, last - first + 1)
     return _box_rhs(count, c.lower, c.upper)
 
 
@@ -410,10 +411,10 @@ def socp_shape(m: Mission, exclude: Iterable[str] = ()) -> tuple:
     corridors = []
     for j in distinct_corridors(m):
         c = m.corridors[j]
-        nodes = window_nodes(c.start, c.end, dt, n)
-        first, last = (int(nodes[0]), len(nodes)) if nodes.size else (0, 0)
+        lo, hi = window_span(c.start, c.end, dt, n)
+        first, count = (lo, hi - lo + 1) if lo <= hi else (0, 0)
         finite = np.isfinite(np.concatenate([c.lower, c.upper])).tobytes()
-        corridors.append((j, first, last, finite))
+        corridors.append((j, first, count, finite))
     room = np.isfinite(np.concatenate([m.room_lower, m.room_upper])).tobytes()
     rate = None
     if math.isfinite(m.vehicle.jerk_max):

@@ -20,8 +20,14 @@ def waypoint_node(time: float, dt: float) -> int:
     return int(math.floor(time / dt + 0.5))
 
 
-def window_nodes(start: float, end: float, dt: float, steps: int) -> np.ndarray:
-    """Nodes k with ``start <= k dt <= end`` (to rounding)."""
+def window_span(start: float, end: float, dt: float, steps: int) -> tuple[int, int]:
+    """(first, last) node k with ``start <= k dt <= end``; first > last if none."""
     lo = max(0, math.ceil(start / dt - EPS_T))
     hi = min(steps, math.floor(end / dt + EPS_T))
+    return lo, hi
+
+
+def window_nodes(start: float, end: float, dt: float, steps: int) -> np.ndarray:
+    """Nodes k with ``start <= k dt <= end`` (to rounding)."""
+    lo, hi = window_span(start, end, dt, steps)
     return np.arange(lo, hi + 1)

@@ -46,7 +46,7 @@ import numpy as np
 from offboard.mission.model import Mission, TimeMode
 from offboard.planning.conflict import Conflict
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
-from offboard.planning.grid import waypoint_node, window_nodes
+from offboard.planning.grid import waypoint_node, window_span
 from offboard.planning.min_time import axis_bounds, time_to_position, time_to_state
 
 TOL = 1e-6
@@ -61,12 +61,20 @@ def physical_conflicts(m: Mission) -> list[Conflict]:
     """
     found = [mean_thrust_conflict(m)]
     if m.time_mode is TimeMode.FIXED:
+        targets = list(_targets(m))
+        bounds = _float_bounds(m)
         found += [
-            next(_reach_targets(m), None),
-            next(_reach_final(m), None),
-            _start_to_final(m),
+            next(_reach_targets(m, targets, bounds), None),
+            next(_reach_final(m, targets, bounds), None),
+            _start_to_final(m, bounds),
         ]
     return [c for c in found if c is not None]
+
+
+def _float_bounds(m: Mission) -> tuple[list[float], list[float]]:
+    """`axis_bounds` as Python floats (the checks are scalar arithmetic)."""
+    lo, hi = axis_bounds(m)
+    return lo.tolist(), hi.tolist()
 
 
 def mean_thrust_conflict(m: Mission) -> Conflict | None:
@@ -114,7 +122,7 @@ def mean_thrust_conflict(m: Mission) -> Conflict | None:
     return None
 
 
-def _targets(m: Mission) -> Iterator[tuple[str, int, int, np.ndarray, np.ndarray]]:
+def _targets(m: Mission) -> Iterator[tuple[str, int, int, list, list]]:
     """(group, first node, last node, lower, upper) of each distinct constraint.
 
     A waypoint is the box ``position .. position`` on its fixed components
@@ -126,51 +134,62 @@ def _targets(m: Mission) -> Iterator[tuple[str, int, int, np.ndarray, np.ndarray
         k = waypoint_node(w.time, m.dt)
         lo = np.where(np.isnan(w.position), -np.inf, w.position)
         hi = np.where(np.isnan(w.position), np.inf, w.position)
-        yield f"waypoint[{j}]", k, k, lo, hi
+        yield f"waypoint[{j}]", k, k, lo.tolist(), hi.tolist()
     for j in distinct_corridors(m):
         c = m.corridors[j]
-        nodes = window_nodes(c.start, c.end, m.dt, m.steps)
-        if nodes.size:
-            yield f"corridor[{j}]", int(nodes[0]), int(nodes[-1]), c.lower, c.upper
+        first, last = window_span(c.start, c.end, m.dt, m.steps)
+        if first <= last:
+            yield f"corridor[{j}]", first, last, c.lower.tolist(), c.upper.tolist()
 
 
-def _reach_targets(m: Mission) -> Iterator[Conflict]:
+_Target = tuple[str, int, int, list[float], list[float]]
+_Bounds = tuple[list[float], list[float]]
+
+
+def _reach_targets(
+    m: Mission, targets: list[_Target], bounds: _Bounds
+) -> Iterator[Conflict]:
     """Waypoints and corridors too far from the start for their first node."""
-    lo, hi = axis_bounds(m)
-    for group, k, _, lower, upper in _targets(m):
+    lo, hi = bounds
+    p0, v0 = m.start_position.tolist(), m.start_velocity.tolist()
+    for group, k, _, lower, upper in targets:
         if k <= 0:  # node 0 is the start's: the geometric checks cover it
             continue
         given = k * m.dt
+        limit = given * (1 + TOL)
         for i in range(3):
-            d = _to_interval(m.start_position[i], lower[i], upper[i])
-            need = time_to_position(d, m.start_velocity[i], lo[i], hi[i])
-            if d and need > given * (1 + TOL):
+            d = _to_interval(p0[i], lower[i], upper[i])
+            if d and (need := time_to_position(d, v0[i], lo[i], hi[i])) > limit:
                 what = f"between the start and node {k} (t = {given:.4g} s)"
                 yield _reach_conflict(m, (group,), what, (i, d, given, need))
 
 
-def _reach_final(m: Mission) -> Iterator[Conflict]:
+def _reach_final(
+    m: Mission, targets: list[_Target], bounds: _Bounds
+) -> Iterator[Conflict]:
     """Waypoints and corridors too far from the final state after their last node."""
-    lo, hi = axis_bounds(m)
+    lo, hi = bounds
     n = m.steps
-    for group, _, k, lower, upper in _targets(m):
+    pf, vf = m.final_position.tolist(), m.final_velocity.tolist()
+    for group, _, k, lower, upper in targets:
         if k >= n:  # node N is the final state's: the geometric checks cover it
             continue
         given = (n - k) * m.dt
+        limit = given * (1 + TOL)
         for i in range(3):
-            d = _to_interval(m.final_position[i], lower[i], upper[i])
-            need = time_to_position(d, -m.final_velocity[i], lo[i], hi[i])
-            if d and need > given * (1 + TOL):
+            d = _to_interval(pf[i], lower[i], upper[i])
+            if d and (need := time_to_position(d, -vf[i], lo[i], hi[i])) > limit:
                 what = f"between node {k} (t = {k * m.dt:.4g} s) and the final state"
                 yield _reach_conflict(m, (group, "final"), what, (i, d, given, need))
 
 
-def _start_to_final(m: Mission) -> Conflict | None:
+def _start_to_final(m: Mission, bounds: _Bounds) -> Conflict | None:
     """A start-to-final motion no acceleration within the limits does in tf."""
-    lo, hi = axis_bounds(m)
+    lo, hi = bounds
+    p0, pf = m.start_position.tolist(), m.final_position.tolist()
+    v0s, v1s = m.start_velocity.tolist(), m.final_velocity.tolist()
     for i in range(3):
-        d = float(m.final_position[i] - m.start_position[i])
-        v0, v1 = float(m.start_velocity[i]), float(m.final_velocity[i])
+        d, v0, v1 = pf[i] - p0[i], v0s[i], v1s[i]
         need = time_to_state(d, v0, v1, lo[i], hi[i])
         if need > m.tf * (1 + TOL):
             what = f"between the start and the final state ({v0:g} to {v1:g} m/s)"
