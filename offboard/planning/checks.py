@@ -28,11 +28,21 @@ def _box_violation(
     lower: np.ndarray,
     upper: np.ndarray,
 ) -> tuple[float, float]:
-    """Worst violation (m) of a box over ``window`` and when it happens (s)."""
+    """Worst violation (m) of a box over ``window`` and when it happens (s).
+
+    0 and the window's start when there is none. Only the intervals that
+    can violate are solved exactly: on an interval of length ``h`` the
+    quadratic rises at most ``|a| h^2 / 8`` above the higher of its ends,
+    so one whose nodes are farther than that inside the box stays inside
+    (a window's partial first and last intervals too: they lie in theirs).
+    """
     t0 = np.maximum(t[:-1], window[0])
     t1 = np.minimum(t[1:], window[1])
-    live = t1 >= t0
-    if not np.any(live):
+    bulge = np.abs(a) * (np.diff(t) ** 2 / 8)[:, None]  # (intervals, axes), m
+    high = np.maximum(position[:-1], position[1:]) + bulge
+    low = np.minimum(position[:-1], position[1:]) - bulge
+    live = (t1 >= t0) & ((high > upper) | (low < lower)).any(axis=1)
+    if not live.any():
         return 0.0, window[0]
     r, v, acc = position[:-1][live], velocity[:-1][live], a[live]
     tk = t[:-1][live]
@@ -45,7 +55,9 @@ def _box_violation(
     excess = np.where(np.isfinite(excess), excess, -np.inf)
     flat = int(np.argmax(excess))
     c, i, axis = np.unravel_index(flat, excess.shape)
-    return float(max(0.0, excess[c, i, axis])), float(tk[i] + taus[c, i, axis])
+    if not excess[c, i, axis] > 0:
+        return 0.0, window[0]
+    return float(excess[c, i, axis]), float(tk[i] + taus[c, i, axis])
 
 
 def intersample_check(

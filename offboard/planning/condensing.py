@@ -255,7 +255,7 @@ class Condensing:
         S: (nnz of ``A_c``, nnz of ``A``), ``A_c.data = S @ A'.data``.
         Sb: (kept rows, rows), ``b_c = Sb @ b'``.
         H: inverse of the eliminated block (eliminated columns x pivot rows).
-        G: ``R_e H`` (kept rows x pivot rows).
+        Gt: ``(R_e H)'`` (pivot rows x kept rows), for the pivot rows' duals.
         dk_ids, dk: ``D_k``'s entries in ``A.data`` and its CSR structure.
         program0: the condensed structure (its data the build's).
         solvers: solver slots of the condensed structure.
@@ -274,7 +274,7 @@ class Condensing:
     S: sp.csr_matrix
     Sb: sp.csr_matrix
     H: sp.csr_matrix
-    G: sp.csr_matrix
+    Gt: sp.csr_matrix
     dk_ids: np.ndarray
     dk: sp.csr_matrix
     program0: ConeProgram
@@ -327,7 +327,7 @@ class Condensing:
         if dual.size == len(self.kept_row):
             dual = np.empty(len(x.b))
             dual[self.kept_row] = sol.dual
-            y_e = -(self.G.T @ sol.dual)
+            y_e = -(self.Gt @ sol.dual)
             feasible = sol.status.feasible
             dual[self.pivot_row] = y_e if w is None or not feasible else y_e - w
             dual = dual * x.e
@@ -398,7 +398,7 @@ def build(p: ConeProgram, el: Elimination, h: float) -> Condensing:
     return Condensing(
         kept_col=kept_col, elim_col=elim_col, kept_row=kept_row, pivot_row=pivot_row,
         input_col=el.inputs, input_row=input_row, power=power, h0=h, fixed_ids=fixed,
-        fixed_vals=p.A.data[fixed].copy(), S=S, Sb=Sb, H=H, G=G.tocsr(),
+        fixed_vals=p.A.data[fixed].copy(), S=S, Sb=Sb, H=H, Gt=G.T.tocsr(),
         dk_ids=Dk_csr.data.astype(np.int64) - 1, dk=Dk_csr, program0=program0,
     )  # fmt: skip
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from cvxpy_oracle import residuals, solve_loop, solve_vectorised
+from generated_missions import PROFILES, generated
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -130,6 +131,40 @@ def test_intersample_check_matches_dense_sampling():
     assert p.intersample.block == "room"
     assert p.intersample.violation == pytest.approx(dense, abs=1e-9)
     assert p.intersample.violation > 0  # the fuel optimum coasts up to the ceiling
+
+
+def _dense_violation(p, lower, upper, start, end) -> float:
+    """Worst box violation of ``p`` sampled every 0.2 ms over [start, end], m."""
+    t = np.union1d(np.linspace(start, end, int((end - start) / 2e-4) + 2), [start, end])
+    pos, _, _ = p.sample(t)
+    excess = np.maximum(pos - upper, lower - pos)
+    return max(0.0, float(np.max(np.where(np.isfinite(excess), excess, -np.inf))))
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_intersample_check_matches_dense_sampling_on_generated_missions(profile):
+    """Room and every corridor (partial windows, free sides) against sampling.
+
+    The check solves exactly only the intervals whose nodes come within
+    ``|a| h^2 / 8`` of a bound; sampling every interval finds the same worst
+    violations, also where the check leaves intervals out.
+    """
+    violated = 0
+    for seed in range(12):
+        m = generated(seed, profile)
+        try:
+            p = offboard.plan(m)
+        except offboard.InfeasibleMission:
+            continue
+        boxes = {"room": (m.room_lower, m.room_upper, 0.0, m.tf)}
+        for j, c in enumerate(m.corridors):
+            boxes[f"corridor[{j}]"] = (c.lower, c.upper, c.start, c.end)
+        for name, (lower, upper, start, end) in boxes.items():
+            dense = _dense_violation(p, lower, upper, start, end)
+            got = p.intersample.by_block[name]
+            assert dense - 1e-9 <= got <= dense + 1e-6, (seed, name, got, dense)
+            violated += got > 1e-6
+    assert violated >= 2  # the sampled bound is exercised, not only zeros
 
 
 def test_table_4_3_corridors_route_around_the_pillar():
