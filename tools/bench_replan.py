@@ -67,7 +67,13 @@ def mission_on(name: str, steps: int, folder: Path) -> Path:
 
 
 def fly(mission: Path, backend: str, speed: float) -> tuple[Runner, dict]:
-    """One flight with replanning at 20 Hz; the runner after it and its summary."""
+    """One flight with replanning at 20 Hz; the runner after it and its summary.
+
+    Each flight starts on an empty cache of structures, as a new runner
+    process does (the offline passes and earlier flights leave theirs).
+    """
+    PROGRAMS.clear()
+    gc.collect()
     settings = ReplanSettings(backend=backend, qp_solver="osqp")
     runner = Runner(FlyConfig(mission=str(mission), connect="udpin:127.0.0.1:0",
                               replan=settings))  # fmt: skip
