@@ -8,7 +8,7 @@ What is measured, on the shipped mission ``table_4_2``:
      time of the call, with the formulation (``plan.stats.build_s``) and
      solver (``plan.stats.solve_s``) parts of it. After the warm-up the
      mission's structure and Clarabel solver are cached
-     (`offboard.planning.parametric`): each call is a data update;
+     (`offboard.planning.solve.parametric`): each call is a data update;
    - ``cold``: the same call on an empty cache (`ProgramCache.scratch`: a
      first plan of a new mission shape: build, assemble, Clarabel setup,
      every row; the other methods' structures are kept);
@@ -74,7 +74,7 @@ import cvxpy_oracle
 
 import offboard
 from offboard import Mission, PlannerSettings, TimeMode
-from offboard.planning.parametric import PROGRAMS
+from offboard.planning.solve.parametric import PROGRAMS
 
 MISSION = "table_4_2"
 DEFAULT_STEPS = (25, 50, 100, 200, 400)

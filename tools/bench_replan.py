@@ -50,7 +50,7 @@ from offboard.flight.config import FlyConfig
 from offboard.flight.runner import Runner
 from offboard.mission.file import load_mission, resolve_mission
 from offboard.planning import InfeasibleMission, SolverFailed, plan
-from offboard.planning.parametric import PROGRAMS
+from offboard.planning.solve.parametric import PROGRAMS
 from offboard.replanning import ReplanSettings
 from offboard.replanning.replanner import Replanner
 

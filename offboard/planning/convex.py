@@ -26,7 +26,6 @@ import numpy as np
 from offboard.mission.model import Mission, TimeMode
 from offboard.planning import checks, min_time
 from offboard.planning.backends import BACKENDS, REFERENCE, Backend
-from offboard.planning.condensing import condensed_solve
 from offboard.planning.diagnosis import Diagnosis, Feasible, diagnose, static_conflicts
 from offboard.planning.errors import InfeasibleMission, PlanningError
 from offboard.planning.formulation import (
@@ -34,12 +33,13 @@ from offboard.planning.formulation import (
     condensing_elimination,
     velocities_from_positions,
 )
-from offboard.planning.parametric import PROGRAMS
 from offboard.planning.plan import Plan, SolveStats
 from offboard.planning.program import ConeProgram
 from offboard.planning.settings import DEFAULT_SETTINGS, PlannerSettings
 from offboard.planning.solution import ConeSolution
-from offboard.planning.trouble import solve_or_rescale
+from offboard.planning.solve.condensing import condensed_solve
+from offboard.planning.solve.parametric import PROGRAMS
+from offboard.planning.solve.trouble import solve_or_rescale
 
 
 @dataclass(frozen=True)

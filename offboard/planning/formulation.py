@@ -33,7 +33,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from offboard.mission.model import Mission
-from offboard.planning.condensing import Elimination
 from offboard.planning.duplicates import distinct_corridors, distinct_waypoints
 from offboard.planning.grid import waypoint_node, window_nodes, window_span
 from offboard.planning.program import (
@@ -45,6 +44,7 @@ from offboard.planning.program import (
     scaled_term,
     term,
 )
+from offboard.planning.solve.condensing import Elimination
 
 
 @dataclass(frozen=True)
@@ -357,7 +357,7 @@ def block_rhs(m: Mission, name: str) -> np.ndarray:
     """The right-hand side ``b`` of the block ``name`` of ``m``'s program.
 
     The one place each block's ``b`` is computed: the builders call it,
-    and so does a cached program (`offboard.planning.parametric`) that
+    and so does a cached program (`offboard.planning.solve.parametric`) that
     keeps the sparsity and takes only new data.
     """
     if name.startswith("waypoint["):

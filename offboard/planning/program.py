@@ -167,7 +167,7 @@ def scaled_term(
 ) -> ScaledTerm:
     """Entries ``unit * value`` whose coefficient ``value`` is data (code ``coef``).
 
-    A cached program (`offboard.planning.parametric`) keeps the sparsity and
+    A cached program (`offboard.planning.solve.parametric`) keeps the sparsity and
     recomputes these entries as ``unit * value`` for a new mission of the
     same shape; ``coef`` (>= 1) names the coefficient to its builder.
     """

@@ -24,7 +24,7 @@ class PlannerSettings:
         qoco: QOCO settings for the SOCP (backend "qoco").
         screen: leave out the room and corridor rows that were far from
             active in earlier solves of the mission's shape, and check them
-            on the answer (`planning.screening`: the same optimum, fewer
+            on the answer (`planning.solve.screening`: the same optimum, fewer
             rows); False solves every row every time.
     """
 

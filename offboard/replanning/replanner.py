@@ -31,7 +31,7 @@ Solves: every replan goes through `offboard.planning.plan`, so a remaining
 mission of a shape already seen (the same remaining steps, waypoints and
 corridors: two replans switching at the same node, the tries of MIN arrival
 or of a target) reuses the planner's kept structure and Clarabel solver and
-only updates its data (`offboard.planning.parametric`). Interior-point
+only updates its data (`offboard.planning.solve.parametric`). Interior-point
 solvers take no warm start; the QP backend gets the current plan on the new
 grid as its initial guess (`Replanner._warm_start`).
 
@@ -343,7 +343,7 @@ class Replanner:
         Plans the remaining mission from the current plan's own state at
         ``switch_t`` (what an undisturbed flight would replan from), so the
         planner keeps that shape's structure, solver and screened rows
-        (`offboard.planning.parametric`, `planning.screening`): the replan
+        (`offboard.planning.solve.parametric`, `planning.solve.screening`): the replan
         that follows at ``switch_t`` is then a data update of it, not a
         first build. Nothing of the flight changes and the latency is not
         counted. It plans twice: the first solve of a shape solves every

@@ -21,7 +21,7 @@ import pytest
 
 import offboard
 from offboard.cli.main import main as offboard_main
-from offboard.planning.parametric import PROGRAMS
+from offboard.planning.solve.parametric import PROGRAMS
 from sitl.cli import main as sitl_main
 
 START = (-1.0, -1.0, 1.0)

@@ -5,7 +5,7 @@ so every refusal below comes back from a link nobody answers (with the
 default 10 s connect deadline it would otherwise end ``no_vehicle``).
 
 Solver trouble has no natural trigger on these missions (the planner
-retries a failed solve on rescaled data, `offboard.planning.trouble`; the
+retries a failed solve on rescaled data, `offboard.planning.solve.trouble`; the
 fuzz of ``tools/fuzz_fly.py`` met none), so the tests make the real
 Clarabel backend fail (`SolverFailed`, as on its ``NumericalError``) while
 one stage runs: the mission's plan, the diagnosis' deletion filter, the

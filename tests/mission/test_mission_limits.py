@@ -23,7 +23,7 @@ from offboard.mission import limits
 from offboard.mission.file import load_mission, mission_from_dict
 from offboard.mission.model import MissionError
 from offboard.mission.swarm_file import load_swarm
-from offboard.planning.parametric import PROGRAMS
+from offboard.planning.solve.parametric import PROGRAMS
 
 BASE_TEXT = (SHIPPED_DIR / "table_4_2.toml").read_text()
 BASE = tomllib.loads(BASE_TEXT)

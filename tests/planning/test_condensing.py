@@ -1,6 +1,6 @@
 """Partial condensing: the same optimum, exact recovery, certificates, tf-free ``A``.
 
-The condensed program (`offboard.planning.condensing`) is checked against
+The condensed program (`offboard.planning.solve.condensing`) is checked against
 the program it came from, solved as it is by a fresh Clarabel solver, on
 seeded generated missions of both profiles (`test_parametric.generated`):
 the same fuel, every row of the full program satisfied by the recovered
@@ -17,14 +17,14 @@ from generated_missions import PROFILES, generated
 
 import offboard
 from offboard.mission.model import Waypoint
-from offboard.planning import condensing
 from offboard.planning.backends.clarabel_ import ClarabelSettings, solve_clarabel
-from offboard.planning.condensing import build, choose, condensed_solve
 from offboard.planning.errors import SolverFailed
 from offboard.planning.formulation import build_program, condensing_elimination
-from offboard.planning.parametric import PROGRAMS
-from offboard.planning.screening import Screen, _reduce
 from offboard.planning.solution import SolveStatus
+from offboard.planning.solve import condensing
+from offboard.planning.solve.condensing import build, choose, condensed_solve
+from offboard.planning.solve.parametric import PROGRAMS
+from offboard.planning.solve.screening import Screen, _reduce
 
 SEEDS = range(6)
 TIGHT = ClarabelSettings(tol=1e-9, tol_gap=1e-9)

@@ -27,10 +27,10 @@ from offboard.planning.backends import BACKENDS, ClarabelSettings
 from offboard.planning.backends.clarabel_ import solve_clarabel
 from offboard.planning.backends.qoco_ import solve_qoco
 from offboard.planning.formulation import Layout, build_program, socp_shape
-from offboard.planning.parametric import PROGRAMS, ProgramCache, new_workspace
-from offboard.planning.screening import Screen
 from offboard.planning.solution import SolveStatus
-from offboard.planning.trouble import NumericalTrouble, column_scales, rescaled
+from offboard.planning.solve.parametric import PROGRAMS, ProgramCache, new_workspace
+from offboard.planning.solve.screening import Screen
+from offboard.planning.solve.trouble import NumericalTrouble, column_scales, rescaled
 
 SEEDS = range(6)
 TOL = 1e-6
@@ -243,7 +243,7 @@ def test_solver_trouble_is_retried_then_named():
     assert e.conditioning.length_m == pytest.approx(60.0)  # the room: x <= 60 m
 
 
-# Screened solves (`offboard.planning.screening`)
+# Screened solves (`offboard.planning.solve.screening`)
 
 FULL = offboard.PlannerSettings(screen=False)
 

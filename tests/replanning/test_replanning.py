@@ -18,7 +18,7 @@ from offboard.mission.file import load_mission
 from offboard.mission.model import TimeMode
 from offboard.planning import plan
 from offboard.planning.formulation import socp_shape
-from offboard.planning.parametric import PROGRAMS
+from offboard.planning.solve.parametric import PROGRAMS
 from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
 from offboard.replanning import (
     Arrival,

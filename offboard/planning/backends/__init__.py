@@ -14,7 +14,7 @@ is read.
   (`build_qp_program`), solved by any QP solver qpsolvers has.
 
 The SOCP backends (``reuses``) solve programs from the planner's cache of
-structures (`offboard.planning.parametric`) and keep their solver objects
+structures (`offboard.planning.solve.parametric`) and keep their solver objects
 in its workspaces (the ``slots`` argument of ``solve``), so a solve of an
 already seen mission shape is a data update, not a new setup.
 """
@@ -94,7 +94,7 @@ class Backend:
         certifies: its infeasible status is cheap and a proof: the tf
             searches may probe with it (else they probe with `REFERENCE`).
         condenses: its solves may go through a condensed program
-            (`planning.condensing`, when that is smaller). Not QOCO: on
+            (`planning.solve.condensing`, when that is smaller). Not QOCO: on
             condensed programs it stopped with numerical errors and once
             reported solved with a residual of 2.4 after 6 iterations.
     """

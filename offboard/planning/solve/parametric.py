@@ -50,7 +50,7 @@ from offboard.planning.program import (
     assemble_with_pattern,
     with_data,
 )
-from offboard.planning.screening import Screen
+from offboard.planning.solve.screening import Screen
 
 
 @dataclass
