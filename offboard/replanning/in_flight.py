@@ -43,7 +43,9 @@ where the estimate is for the hold time, land, and end with
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import gc
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -60,6 +62,24 @@ TARGET_SETTLE_S = 3.0
 """Target-following error counts from this long after the first target, s."""
 KEEP_S = 2.0
 """Finished mission segments older than this are dropped from the flight, s."""
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """No automatic garbage collection inside the block (a replan's latency).
+
+    A replan allocates thousands of objects, enough to trigger the
+    collector: of 120 flown replans two paused 1-2 ms in it, one of them
+    among the slowest four. The collection comes due at the next allocation
+    after the block, in the tick loop, whose 10 ms ticks absorb it.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 class FlightReplanning:
@@ -174,9 +194,15 @@ class FlightReplanning:
             self.done = True
             return None
         est = estimate(t + (switch - mt))
-        result = self.replanner.replan(
-            switch, est.position_world, est.velocity_world, final_p, final_v, arrival
-        )
+        with collector_paused():
+            result = self.replanner.replan(
+                switch,
+                est.position_world,
+                est.velocity_world,
+                final_p,
+                final_v,
+                arrival,
+            )
         self.results.append(result)
         if result.accepted:
             return self._spliced(flight, result.plan, switch, final_p is not None)

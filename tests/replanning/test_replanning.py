@@ -1,6 +1,7 @@
 """The remaining mission, the replanner's accept/reject rules and the splice."""
 
 import dataclasses
+import gc
 import math
 import time
 from types import SimpleNamespace
@@ -110,6 +111,32 @@ def test_in_flight_replans_find_their_shapes_prepared():
     assert len(r.latencies_s) >= 25 and r.accepted == len(r.latencies_s)
     assert r.prepared_replans == len(r.latencies_s)
     assert fr.summary()["prepared"] == r.prepared_replans
+
+
+def test_in_flight_replans_run_without_the_collector():
+    """The collector is off inside a flown replan and on again after it."""
+    m = with_margins(load_mission("table_4_2"), 0.1, math.radians(5.0))
+    p = plan(m)
+    flight = build_flight(m, p, None)  # no take-off: the mission from t = 0
+    fr = FlightReplanning(m, m, p, flight, ReplanSettings(), time.perf_counter)
+    seen = []
+    replan = fr.replanner.replan
+
+    def recording(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return replan(*args, **kwargs)
+
+    fr.replanner.replan = recording
+
+    def estimate(t: float) -> SimpleNamespace:
+        ref = flight.reference(t)
+        return SimpleNamespace(position_world=ref.position, velocity_world=ref.velocity)
+
+    assert gc.isenabled()
+    for k in range(12):  # 0.12 s: replans at 0 and 0.05 s, idle ticks between
+        fr.step(k * 0.01, k * 0.01, estimate, flight, 0.01)
+    assert seen == [False, False, False]
+    assert gc.isenabled()
 
 
 def test_prepare_past_the_horizon_does_nothing(flown):
