@@ -305,6 +305,11 @@ def spans_without(
     return tuple(out)
 
 
+def entry_columns(A: sp.csc_matrix) -> np.ndarray:
+    """The column of each stored entry of ``A``, in ``A.data`` order."""
+    return np.repeat(np.arange(A.shape[1]), np.diff(A.indptr))
+
+
 def same_pattern(A: sp.spmatrix, data: np.ndarray) -> sp.spmatrix:
     """``A``'s sparsity with ``data`` as its entries, without scipy's format checks.
 

@@ -59,7 +59,12 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 
 from offboard.planning.errors import SolverFailed
-from offboard.planning.program import ConeProgram, same_pattern, spans_without
+from offboard.planning.program import (
+    ConeProgram,
+    entry_columns,
+    same_pattern,
+    spans_without,
+)
 from offboard.planning.solution import ConeSolution
 
 BLOCK_NODES = 16
@@ -153,7 +158,7 @@ def _parts(
     for g, cols in enumerate(col_groups):
         col_of[cols], col_pos[cols] = g, np.arange(len(cols))
     r = A.indices
-    c = np.repeat(np.arange(n), np.diff(A.indptr))
+    c = entry_columns(A)
     group = row_of[r] * len(col_groups) + col_of[c]
     out = []
     for i, rows in enumerate(row_groups):
@@ -336,7 +341,7 @@ class Condensing:
 
 def _input_rows(p: ConeProgram, inputs: np.ndarray) -> np.ndarray:
     """Rows of ``p`` whose entries are all on ``inputs`` columns."""
-    cols = np.repeat(np.arange(p.shape[1]), np.diff(p.A.indptr))
+    cols = entry_columns(p.A)
     off = np.zeros(p.shape[0], bool)
     off[p.A.indices[~inputs[cols]]] = True
     return ~off
@@ -354,7 +359,7 @@ def build(p: ConeProgram, el: Elimination, h: float) -> Condensing:
     kept_row = np.setdiff1d(np.arange(m), pivot_row)
     kept_col = np.setdiff1d(np.arange(n), elim_col)
     input_row = _input_rows(p, el.inputs)
-    cols = np.repeat(np.arange(n), np.diff(p.A.indptr))
+    cols = entry_columns(p.A)
     power = input_row[p.A.indices].astype(np.int8) - el.inputs[cols].astype(np.int8)
     data = p.A.data  # the build's own time units: ratio 1
     (De, Dk), (Re, Rk) = _parts(p.A, [pivot_row, kept_row], [elim_col, kept_col])
@@ -413,7 +418,7 @@ def _estimated_size(p: ConeProgram, el: Elimination) -> int:
     pivot[el.rows] = True
     spread = np.zeros(p.shape[1], np.int64)
     spread[el.cols] = el.spread
-    cols = np.repeat(np.arange(p.shape[1]), np.diff(p.A.indptr))
+    cols = entry_columns(p.A)
     kept = ~pivot[p.A.indices]
     grow = spread[cols[kept]]
     return int(np.sum(np.where(grow > 0, grow, 1))) + p.shape[1] - len(el.cols)

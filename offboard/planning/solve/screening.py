@@ -42,6 +42,7 @@ from offboard.planning.program import (
     BlockSpan,
     Cone,
     ConeProgram,
+    entry_columns,
     same_pattern,
     spans_without,
 )
@@ -95,7 +96,7 @@ def _reduce(p: ConeProgram, keep_row: np.ndarray) -> _Reduced:
     new_row = np.cumsum(keep_row) - 1
     keep_entry = keep_row[p.A.indices]
     n = p.shape[1]
-    cols = np.repeat(np.arange(n), np.diff(p.A.indptr))
+    cols = entry_columns(p.A)
     counts = np.bincount(cols[keep_entry], minlength=n)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(p.A.indptr.dtype)
     spans = spans_without(p.spans, keep_row)
@@ -147,7 +148,7 @@ class Screen:
         rows = rows.astype(np.int64)
         col = np.full(p.shape[0], -1, np.int64)
         val = np.zeros(p.shape[0])
-        cols = np.repeat(np.arange(p.shape[1]), np.diff(p.A.indptr))
+        cols = entry_columns(p.A)
         box = np.zeros(p.shape[0], bool)
         box[[r for s in spans if _is_box(s) for r in range(s.start, s.stop)]] = True
         hit = box[p.A.indices]

@@ -23,7 +23,7 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from ports import free_udp_port
 
-from offboard.demo.sitl_process import running_sitl
+from offboard.demo.sitl_process import running_sitl, wait_for_crtp
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(90)]
 cflib.crtp.init_drivers()
@@ -66,33 +66,13 @@ def hostile(rng: random.Random) -> bytes:
     return bytes([rng.randrange(256)])  # header only
 
 
-def wait_for_crtp(port: int, timeout_s: float = 30.0) -> None:
-    """Wait until the SITL's CRTP port answers a scan probe.
-
-    A loaded machine boots slowly; datagrams sent before the port is bound
-    are lost and would not be counted.
-    """
-    deadline = time.monotonic() + timeout_s
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.connect(("127.0.0.1", port))
-        s.settimeout(0.2)
-        while time.monotonic() < deadline:
-            try:
-                s.send(b"\xff")
-                if s.recv(64) == b"\xff":
-                    return
-            except (TimeoutError, ConnectionRefusedError):
-                pass
-    raise AssertionError(f"no scan probe answer on CRTP port {port} in {timeout_s} s")
-
-
 def test_hostile_crtp_datagrams_neither_crash_nor_move_the_vehicle(tmp_path):
     port = free_udp_port()
     log_path = tmp_path / "sitl.log"
     with running_sitl(["none"], [(0, 0, 0)], profile="cf21",
                       extra=("--crtp", f"udp:127.0.0.1:{port}"),
                       stderr=log_path.open("w")) as process:  # fmt: skip
-        wait_for_crtp(port)
+        wait_for_crtp(port, process, timeout_s=30.0)  # a loaded machine boots slowly
         rng = random.Random(13)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.connect(("127.0.0.1", port))
