@@ -5,7 +5,7 @@
 Runs the Rerun viewer that ships with rerun-sdk under Xvfb (Vulkan on the
 CPU through Mesa's lavapipe) with a fresh HOME, and captures every tab of
 the recording's blueprint through the viewer's own screenshot path
-(`offboard.recording.render`). Prints the files written, the share of the
+(`offboard.recording.viewing.render`). Prints the files written, the share of the
 3D view that is background, and any view without data. Exit codes: 0 ok,
 1 a view has no data, the 3D view is blank or the viewer failed (did not
 load the file in time, say), 2 bad input or no display stack (the reason
@@ -18,7 +18,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from offboard.recording.render import display_stack_missing, render_tabs, viewer_session
+from offboard.recording.viewing.render import (
+    display_stack_missing,
+    render_tabs,
+    viewer_session,
+)
 
 BLANK_LIMIT = 0.98
 """A 3D view whose most common colour covers more than this is blank."""

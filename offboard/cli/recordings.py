@@ -14,7 +14,7 @@ from offboard.flight.link import LinkKind
 from offboard.mission.model import MissionError
 from offboard.recording import viewer_command
 from offboard.recording.report import render_report
-from offboard.recording.web_viewer import GRPC_PORT, WEB_PORT, serve_web_viewer
+from offboard.recording.viewing.web_viewer import GRPC_PORT, WEB_PORT, serve_web_viewer
 
 
 def add_recording_parsers(sub) -> None:

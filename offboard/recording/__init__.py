@@ -7,26 +7,24 @@ Modules:
 
 - `paths`: the timeline, `time_ns` stamps, the entity-path table and the
   suffixes of a plan logged again, colours, `to_json`;
-- `blueprint`: the default viewer layout, `flight_blueprint` and its
-  `LayoutFacts`; `extent`: the facts the writer collects for it;
 - `scene`, `planned`, `ticks`, `scene_ticks`, `styles`: what the writer
   draws of the mission, the flight plan and each flown tick, and how;
-  `framing`: where the 3D view's camera sits; `plot_marks`: the plots'
-  segment lines and legend corners, decided at close;
   `exit_signal`: SIGTERM unwinding while a recorder is open;
-- `summary_panel`: the summary panel's Markdown (rounded numbers);
 - `writer`: `FlightRecorder`, its tick buffer, flush thread and SIGTERM
   handling; `compaction`: the rewrite with merged chunks at close;
 - `reader`: `read_recording` -> `RecordedFlight` (killed writers included),
   `recording_entity_paths`;
-- `viewer`: `viewer_command` and `verify_recording` (the rerun CLI);
-  `web_viewer`: the web viewer served on localhost (``offboard view --web``);
-  `render`: screenshots through the native viewer under Xvfb;
 - `swarm`: `record_swarm`, a swarm flight's recording;
-- `report`: the thesis' figures from a recording (matplotlib).
+- `report`: the thesis' figures from a recording (matplotlib);
+- `layout/`: the default viewer layout (`blueprint`: `flight_blueprint`
+  and its `LayoutFacts`; `extent`, `framing`, `plot_marks`,
+  `summary_panel`);
+- `viewing/`: opening a recording (`viewer`: `viewer_command` and
+  `verify_recording`; `web_viewer`, ``offboard view --web``; `render`,
+  screenshots under Xvfb; `browser_check`, headless Chromium).
 """
 
-from offboard.recording.blueprint import flight_blueprint
+from offboard.recording.layout.blueprint import flight_blueprint
 from offboard.recording.paths import (
     AXES,
     EULER,
@@ -52,7 +50,7 @@ from offboard.recording.scene_ticks import THRUST_ARROW_M
 from offboard.recording.styles import VEHICLE_HALF_SIZE
 from offboard.recording.swarm import SWARM_COLORS, record_swarm, swarm_vehicle_path
 from offboard.recording.ticks import euler_world_deg
-from offboard.recording.viewer import (
+from offboard.recording.viewing.viewer import (
     DEFAULT_VIEWER_URL,
     verify_recording,
     viewer_command,

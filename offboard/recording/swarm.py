@@ -22,8 +22,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from offboard.recording.blueprint import orbital_eye
-from offboard.recording.framing import box_corners, fit_camera
+from offboard.recording.layout.blueprint import orbital_eye
+from offboard.recording.layout.framing import box_corners, fit_camera
 from offboard.recording.paths import (
     BLUE,
     GREEN,

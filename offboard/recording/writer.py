@@ -2,7 +2,7 @@
 
 It writes the entities of `offboard.recording.paths` (to a file, to a
 running viewer, or both) with the default blueprint of
-`offboard.recording.blueprint`.
+`offboard.recording.layout.blueprint`.
 
 Never losing data: `log_tick` only buffers (about 20 us). A background
 thread sends the buffered ticks as columns (one ``send_columns`` per entity)
@@ -39,7 +39,9 @@ from numpy.typing import ArrayLike
 from offboard.flight_plan import FlightPlan
 from offboard.mission.model import Mission
 from offboard.planning import Plan
-from offboard.recording.blueprint import (
+from offboard.recording.compaction import Compaction, compact_or_keep
+from offboard.recording.exit_signal import map_sigterm, restore_sigterm
+from offboard.recording.layout.blueprint import (
     SEGMENTS_PATH,
     SUMMARY_PATH,
     LayoutFacts,
@@ -49,9 +51,9 @@ from offboard.recording.blueprint import (
     legend_tabs,
     plot_origins,
 )
-from offboard.recording.compaction import Compaction, compact_or_keep
-from offboard.recording.exit_signal import map_sigterm, restore_sigterm
-from offboard.recording.extent import FlightExtent
+from offboard.recording.layout.extent import FlightExtent
+from offboard.recording.layout.plot_marks import PlotSamples, log_segment_lines
+from offboard.recording.layout.summary_panel import summary_markdown
 from offboard.recording.paths import (
     AXES,
     EULER,
@@ -76,11 +78,9 @@ from offboard.recording.planned import (
     segment_samples,
     segment_table,
 )
-from offboard.recording.plot_marks import PlotSamples, log_segment_lines
 from offboard.recording.scene import log_scene, log_waypoints
 from offboard.recording.scene_ticks import send_scene
 from offboard.recording.styles import log_airframe, log_flown_styles, log_plan_styles
-from offboard.recording.summary_panel import summary_markdown
 from offboard.recording.ticks import (
     Tick,
     euler_world_deg,

@@ -14,21 +14,21 @@ from synthetic_flight import table_4_2_flight, write_synthetic_flight
 from offboard import load_mission
 from offboard.mission.file import resolve_mission
 from offboard.recording import FlightRecorder, read_recording, time_ns
-from offboard.recording.blueprint import (
+from offboard.recording.compaction import compact_recording, temporary_path
+from offboard.recording.layout.blueprint import (
     SEGMENTS_PATH,
     SUMMARY_PATH,
     LayoutFacts,
     flight_blueprint,
 )
-from offboard.recording.compaction import compact_recording, temporary_path
-from offboard.recording.framing import (
+from offboard.recording.layout.framing import (
     ASPECT,
     ELEVATION_RAD,
     FIELD_OF_VIEW_RAD,
     FILL,
     fit_camera,
 )
-from offboard.recording.summary_panel import summary_markdown
+from offboard.recording.layout.summary_panel import summary_markdown
 from offboard.recording.swarm import closest_pair, swarm_blueprint
 from offboard.swarm.separation import SwarmPaths
 

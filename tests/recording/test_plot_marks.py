@@ -12,9 +12,13 @@ from synthetic_flight import table_4_2_flight, write_synthetic_flight
 
 from offboard import load_mission
 from offboard.recording import read_recording, time_ns
-from offboard.recording.blueprint import error_range, plot_origins
+from offboard.recording.layout.blueprint import error_range, plot_origins
+from offboard.recording.layout.plot_marks import (
+    BOUNDARY_ENTITY,
+    BOUNDARY_POINTS,
+    PlotSamples,
+)
 from offboard.recording.paths import MISSION_TIMELINE, TIMELINE, round_number
-from offboard.recording.plot_marks import BOUNDARY_ENTITY, BOUNDARY_POINTS, PlotSamples
 
 pytestmark = [
     pytest.mark.timeout(120),

@@ -19,15 +19,15 @@ import pytest
 from synthetic_flight import table_4_2_flight, write_synthetic_flight
 
 from offboard.recording import read_recording, record_swarm
-from offboard.recording.browser_check import chromium_missing, load_page
-from offboard.recording.render import (
+from offboard.recording.viewing.browser_check import chromium_missing, load_page
+from offboard.recording.viewing.render import (
     blank_fraction,
     display_stack_missing,
     free_tcp_port,
     render_tabs,
     viewer_session,
 )
-from offboard.recording.viewer import viewer_command
+from offboard.recording.viewing.viewer import viewer_command
 from offboard.swarm.separation import SwarmPaths
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(400)]

@@ -20,7 +20,7 @@ import urllib.request
 from collections.abc import Callable
 from pathlib import Path
 
-from offboard.recording.viewer import viewer_command
+from offboard.recording.viewing.viewer import viewer_command
 
 WEB_PORT, GRPC_PORT = 9090, 9876
 """The web viewer's HTTP port and the gRPC proxy's port (rerun's defaults)."""

@@ -31,7 +31,7 @@ import numpy as np
 from rerun.experimental import ViewerClient
 
 from offboard.recording.paths import TIMELINE
-from offboard.recording.viewer import viewer_command
+from offboard.recording.viewing.viewer import viewer_command
 
 VULKAN_ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d")
 """Where Vulkan drivers register (Mesa's lavapipe: ``lvp_icd.*.json``)."""

@@ -4,14 +4,14 @@
 the flown positions (world frame, m),
 the mission segment's span (vehicle ns) and the runner's tracking error
 per tick (m), and turns them into the
-`offboard.recording.blueprint.LayoutFacts` of the default layout.
+`offboard.recording.layout.blueprint.LayoutFacts` of the default layout.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from offboard.recording.blueprint import LayoutFacts
+from offboard.recording.layout.blueprint import LayoutFacts
 from offboard.recording.paths import FloatArray
 
 

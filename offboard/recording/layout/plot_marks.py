@@ -1,7 +1,7 @@
 """What the plots get when a recording closes: segment lines and legend corners.
 
 `PlotSamples` keeps, for each time-series view of the default layout
-(`offboard.recording.blueprint.PLOT_TABS`), the range of the values sent
+(`offboard.recording.layout.blueprint.PLOT_TABS`), the range of the values sent
 to it, a thinned copy of them and how many series it shows. From these,
 when the recorder closes:
 

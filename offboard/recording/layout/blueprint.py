@@ -24,7 +24,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from offboard.recording.framing import Camera, fit_camera
+from offboard.recording.layout.framing import Camera, fit_camera
 from offboard.recording.paths import AXES, EULER, TIMELINE, FloatArray
 
 SEGMENTS_PATH = "/flight/segment"
@@ -43,13 +43,13 @@ class LayoutFacts:
 
     Attributes:
         framed: the points (n, 3) the 3D view is fitted to (the flown path,
-            else the planned one; `offboard.recording.framing`), or None
+            else the planned one; `offboard.recording.layout.framing`), or None
             for the viewer's own framing.
         mission_ns: (start, end) of the mission segment, vehicle ns, or None.
         error_max_m: the largest tracking error in the mission segment, m,
             or None (the plot then scales itself).
         legends: plot origin -> legend corner, for the plots that show
-            one (`offboard.recording.plot_marks`), or None: each tab's
+            one (`offboard.recording.layout.plot_marks`), or None: each tab's
             first plot, top left.
         live: the recording is being written (the views follow the newest
             data) rather than closed (it plays from take-off).
