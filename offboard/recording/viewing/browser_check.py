@@ -27,6 +27,8 @@ import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from offboard.recording.viewing.viewer import stop_process
+
 CHROMIUM_NAMES = ("chromium", "chromium-browser", "google-chrome")
 """Executables tried, in order (Debian's package installs ``/usr/bin/chromium``)."""
 START_TIMEOUT_S = 30.0
@@ -273,11 +275,6 @@ def load_page(url: str, wait_s: float = 15.0, size: tuple = (1600, 900)) -> Page
         finally:
             tools.close()
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
         shutil.rmtree(profile, ignore_errors=True)
     return check

@@ -31,7 +31,7 @@ import numpy as np
 from rerun.experimental import ViewerClient
 
 from offboard.recording.paths import TIMELINE
-from offboard.recording.viewing.viewer import viewer_command
+from offboard.recording.viewing.viewer import stop_process, viewer_command
 
 VULKAN_ICD_DIRS = ("/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d")
 """Where Vulkan drivers register (Mesa's lavapipe: ``lvp_icd.*.json``)."""
@@ -177,12 +177,7 @@ def viewer_session(path: str | Path) -> Iterator[ViewerSession]:
         yield ViewerSession(client, log_path, opened)
     finally:
         for proc in (viewer, xvfb):
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_process(proc)
         shutil.rmtree(home, ignore_errors=True)
 
 

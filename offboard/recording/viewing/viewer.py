@@ -58,3 +58,13 @@ def verify_recording(path: str | Path, timeout_s: float = 60.0) -> tuple[bool, s
         check=False,
     )
     return done.returncode == 0, (done.stdout + done.stderr).strip()
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    """SIGTERM ``proc``, SIGKILL it after ``timeout_s`` s; always reaped."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

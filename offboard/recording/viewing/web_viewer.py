@@ -20,7 +20,7 @@ import urllib.request
 from collections.abc import Callable
 from pathlib import Path
 
-from offboard.recording.viewing.viewer import viewer_command
+from offboard.recording.viewing.viewer import stop_process, viewer_command
 
 WEB_PORT, GRPC_PORT = 9090, 9876
 """The web viewer's HTTP port and the gRPC proxy's port (rerun's defaults)."""
@@ -110,12 +110,7 @@ def start_web_viewer(
 def stop_web_viewer(proc: subprocess.Popen) -> None:
     """Terminate the server (kill it after 5 s)."""
     if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc, timeout_s=5.0)
 
 
 def serve_web_viewer(
