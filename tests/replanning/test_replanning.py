@@ -8,6 +8,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from generated_missions import PROFILES, generated
 from pymavlink.dialects.v20 import common
 
 from offboard.cli.fly import replan_settings
@@ -17,7 +18,7 @@ from offboard.flight_plan import build_flight, with_margins
 from offboard.guidance.tracking import Envelope, TrackingController, TrackingGains
 from offboard.mission.file import load_mission
 from offboard.mission.model import TimeMode
-from offboard.planning import plan
+from offboard.planning import InfeasibleMission, plan
 from offboard.planning.formulation import socp_shape
 from offboard.planning.solve.parametric import PROGRAMS
 from offboard.recording import REPLANS_PATH, FlightRecorder, read_recording
@@ -82,18 +83,12 @@ def test_prepare_warms_the_next_replan_and_changes_nothing(flown, k):
     assert np.abs(result.plan.position - unprepared.plan.position).max() < 1e-4
 
 
-def test_in_flight_replans_find_their_shapes_prepared():
-    """Every replan of an undisturbed flight, the first included, is a data update.
+def _replanned_flight(m, seconds: float) -> FlightReplanning:
+    """`FlightReplanning` driven as the runner does, on the flight plan's own state.
 
-    Drives `FlightReplanning` as the runner does (a tick every 10 ms of
-    vehicle time, the estimate on the flight plan, latencies on the wall
-    clock) through the take-off and 1.5 s of Table 4.3's mission: a node
-    every 80 ms and a replan every 50 ms, so both the switch node due and
-    the next one, which a replan's tick crosses to when it comes late
-    enough, occur. Before the take-off prepared the first replan and idle
-    ticks both nodes, one replan in five built its structure in flight.
+    A tick every 10 ms of vehicle time, latencies on the wall clock, through
+    the take-off and ``seconds`` of the mission.
     """
-    m = with_margins(load_mission("table_4_3"), 0.1, math.radians(5.0))
     p = plan(m)
     flight = build_flight(m, p, m.start_position - np.array([0.0, 0.0, 0.3]))
     fr = FlightReplanning(m, m, p, flight, ReplanSettings(), time.perf_counter)
@@ -103,14 +98,44 @@ def test_in_flight_replans_find_their_shapes_prepared():
         ref = flight.reference(t)  # vehicle time = flight time here
         return SimpleNamespace(position_world=ref.position, velocity_world=ref.velocity)
 
-    end = flight.segment("mission").start_t + 1.5
+    end = flight.segment("mission").start_t + seconds
     for k in range(round(end / tick)):
         new = fr.step(k * tick, k * tick, estimate, flight, tick)
         flight = flight if new is None else new
+    return fr
+
+
+def test_in_flight_replans_find_their_shapes_prepared():
+    """Every replan of an undisturbed flight, the first included, is a data update.
+
+    Table 4.3's mission has a node every 80 ms and a replan every 50 ms, so
+    both the switch node due and the next one, which a replan's tick
+    crosses to when it comes late enough, occur. Before the take-off
+    prepared the first replan and idle ticks both nodes, one replan in five
+    built its structure in flight.
+    """
+    m = with_margins(load_mission("table_4_3"), 0.1, math.radians(5.0))
+    fr = _replanned_flight(m, 1.5)
     r = fr.replanner
     assert len(r.latencies_s) >= 25 and r.accepted == len(r.latencies_s)
     assert r.prepared_replans == len(r.latencies_s)
     assert fr.summary()["prepared"] == r.prepared_replans
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_in_flight_replans_are_prepared_on_generated_missions(profile):
+    """The same on a seeded generated mission of each profile (its own dt)."""
+    for seed in range(20):
+        m = with_margins(generated(seed, profile), 0.1, math.radians(5.0))
+        try:
+            plan(m)
+        except InfeasibleMission:
+            continue
+        break
+    fr = _replanned_flight(m, 1.0)
+    r = fr.replanner
+    assert len(r.latencies_s) >= 15
+    assert r.prepared_replans == len(r.latencies_s)
 
 
 def test_in_flight_replans_run_without_the_collector():
