@@ -89,6 +89,28 @@ def _sitl(port: int) -> subprocess.Popen:
                       seed=None)  # fmt: skip
 
 
+def _wait_into_the_mission(
+    path, fly: subprocess.Popen, timeout_s: float = 90.0
+) -> None:
+    """Until the recording being written has flown 1 s into the mission segment.
+
+    Polled, not slept: a slow machine takes longer to connect and take off
+    (CI once had 72 flown samples after a fixed 6 s).
+    """
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        assert fly.poll() is None, fly.communicate()[1][-2000:]
+        try:
+            rec = read_recording(path)
+        except Exception:  # noqa: BLE001 - not written yet, or mid-write: look again
+            rec = None
+        mission = [s for s in rec.segments if s.name == "mission"] if rec else []
+        if mission and len(rec.flown_t) and rec.flown_t[-1] > mission[0].start_s + 1.0:
+            return
+        time.sleep(0.5)
+    raise AssertionError(f"{path}: not into the mission within {timeout_s:g} s")
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
     """SIGTERM lands first and closes the file; SIGKILL leaves it readable."""
@@ -96,7 +118,7 @@ def test_a_flight_cut_short_leaves_a_readable_recording(tmp_path, sig):
     fly = _fly_process(tmp_path, port)
     sitl = _sitl(port)
     try:
-        time.sleep(6.0)  # about 12 s of vehicle time: into the mission
+        _wait_into_the_mission(tmp_path / "f.rrd", fly)
         os.kill(fly.pid, sig)
         out, err = fly.communicate(timeout=60)
     finally:

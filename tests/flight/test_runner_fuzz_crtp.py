@@ -28,6 +28,11 @@ pytestmark = [pytest.mark.flight, pytest.mark.timeout(120)]
 BAD = (math.nan, math.inf, -math.inf)
 PER_BATCH = 2
 """Hostile datagrams each way every 5 ms of wall time (about 400/s each way)."""
+SPEED = 1.0
+"""Real time: this process runs cflib, the relay, the injector and the runner,
+and a 0.3 s stall of it on a loaded machine is 0.9 s of vehicle time at the
+harness's 3x, past the telemetry timeout (CI once saw tracking_diverged at
+0.50 m so; a 0.3 s SIGSTOP of this process at 3x reproduces it)."""
 
 
 def to_client(rng: random.Random, blocks: dict[int, int], vehicle_ms: int) -> bytes:
@@ -85,7 +90,7 @@ def test_hostile_crtp_input_both_ways_in_flight(tmp_path):
     sitl_log = tmp_path / "sitl.log"
     with (
         sitl_log.open("w") as stderr,
-        crtp_flight("table_4_2", relay=True, sitl_stderr=stderr) as flight,
+        crtp_flight("table_4_2", relay=True, speed=SPEED, sitl_stderr=stderr) as flight,
     ):
         relay = flight.relay
         assert relay is not None
@@ -104,7 +109,7 @@ def test_hostile_crtp_input_both_ways_in_flight(tmp_path):
         thread.join()
         sent = flight.runner.vehicle.setpoints_sent
         injected = relay.injected
-    assert out["outcome"] == "completed", out["reason"]
+    assert out["outcome"] == "completed", (out["reason"], out["loop"], flight.log[-6:])
     assert out["tracking_rms_m"] < 0.03 and out["tracking_max_m"] < 0.06
     assert out["final_error_m"] < 0.05
     refused = out["rejected"]["input"]
