@@ -6,14 +6,16 @@ No vehicle: cflib's objects are driven through their public callback API
 them, and `CrtpLink.receive` takes them in.
 """
 
+import logging
 import math
+import struct
 import threading
 
 import numpy as np
 import pytest
 from cflib.crtp.crtpstack import CRTPPacket
 
-from offboard.flight.link.crtp_link import CrtpLink, one_line
+from offboard.flight.link.crtp_link import CrtpLink, one_line, quiet_cflib
 from offboard.flight.link.crtp_telemetry import (
     ATTITUDE_BLOCK,
     ESTIMATE_BLOCK,
@@ -222,3 +224,35 @@ def test_a_stray_link_source_answer_does_not_restart_cflibs_setup(link):
     sent = [pk for pk in sent if pk.port != stray.port]  # the pings
     assert link.rejected()["input"] == {"unsolicited:platform": 1}
     assert sent == []  # no TOC fetch, no log reset
+
+
+def test_cflib_makes_no_log_records_at_all():
+    """Not even for a handler on cflib's own logger (pytest 9.2 puts one there).
+
+    A malformed packet makes cflib log a traceback from its receive thread;
+    formatted a few hundred times a second, that load sits under the GIL
+    the tick loop shares.
+    """
+    seen: list[logging.LogRecord] = []
+
+    class Keep(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            seen.append(record)
+
+    keep = Keep()
+    logging.getLogger("cflib").addHandler(keep)
+    try:
+        quiet_cflib()
+        try:
+            raise struct.error("unpack requires a buffer of 4 bytes")
+        except struct.error:
+            logging.getLogger("cflib.crazyflie").exception(
+                "Exception while doing callback"
+            )
+        logging.getLogger("cflib.crazyflie.log").warning(
+            "Error no LogEntry to handle id=9"
+        )
+    finally:
+        logging.getLogger("cflib").removeHandler(keep)
+    assert seen == []
+    assert not logging.getLogger("cflib.crtp.udpdriver").isEnabledFor(logging.CRITICAL)

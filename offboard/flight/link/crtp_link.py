@@ -42,8 +42,12 @@ the connection's progress and the packet log.
   (motors off) while the link is up, and stops cflib's threads; then the
   packet log is written out and closed.
 
-cflib's own logging (tracebacks of driver errors included) goes nowhere:
-what matters reaches the runner as a callback, said in one line.
+cflib's own logging (tracebacks of driver errors included) goes nowhere,
+and its records are not even made: what matters reaches the runner as a
+callback, said in one line. (Each malformed packet makes cflib log a
+traceback from its receive thread; formatted by any handler, a few hundred
+a second cost a core's fifth under the GIL the tick loop shares. pytest
+9.2 attaches its capture handler to non-propagating loggers too.)
 """
 
 from __future__ import annotations
@@ -80,11 +84,12 @@ def one_line(message: str) -> str:
 
 
 def quiet_cflib() -> None:
-    """Keep cflib's log records (and their tracebacks) off stderr."""
+    """No cflib log records at all (nor their tracebacks), on stderr or elsewhere."""
     log = logging.getLogger("cflib")
     if not any(isinstance(h, logging.NullHandler) for h in log.handlers):
         log.addHandler(logging.NullHandler())
     log.propagate = False
+    log.setLevel(logging.CRITICAL + 1)  # children at NOTSET inherit: nothing enabled
 
 
 def init_drivers() -> None:
