@@ -16,6 +16,13 @@ missions, re-solved afterwards in this process.
 
     python tools/bench_replan.py [--speed 1] [--missions table_4_2 table_4_3]
                                  [--steps 30 50] [--backends clarabel qpsolvers]
+                                 [--cores split|shared]
+
+``--cores split`` (the default on two or more cores): the SITL on the last
+core, this process on the others, as a vehicle's firmware runs on its own
+processor and not on the guidance computer's; ``shared``: both wherever
+the scheduler puts them (the emulator then takes its share of the
+guidance's cores, which no real vehicle does).
 
 Targets: p99 <= 25 ms, zero missed deadlines at 20 Hz (the planner's issue
 asks p99 <= 5 ms at N = 50).
@@ -38,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import re
 import tempfile
 import time
@@ -66,7 +74,23 @@ def mission_on(name: str, steps: int, folder: Path) -> Path:
     return path
 
 
-def fly(mission: Path, backend: str, speed: float) -> tuple[Runner, dict]:
+def _pin(pid: int, cpus: set[int]) -> None:
+    """Every thread of process ``pid`` on ``cpus`` (Linux affinity is per thread)."""
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        os.sched_setaffinity(int(tid), cpus)
+
+
+def split_cores(sitl_pid: int) -> None:
+    """The SITL on the last core, this process on the others (one core: both)."""
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) > 1:
+        _pin(sitl_pid, {cpus[-1]})
+        _pin(os.getpid(), set(cpus[:-1]))
+
+
+def fly(
+    mission: Path, backend: str, speed: float, cores: str = "split"
+) -> tuple[Runner, dict]:
     """One flight with replanning at 20 Hz; the runner after it and its summary.
 
     Each flight starts on an empty cache of structures, as a new runner
@@ -79,9 +103,15 @@ def fly(mission: Path, backend: str, speed: float) -> tuple[Runner, dict]:
                               replan=settings))  # fmt: skip
     link = f"udpout:127.0.0.1:{runner.link.local_address[1]}"
     start = runner.mission.start_position
+    mine = os.sched_getaffinity(0)
     with running_sitl([link], [(start[0], start[1], 0.0)], speed=speed,
-                      extra=("--mocap-noise", "0.001")):  # fmt: skip
-        summary = runner.run()
+                      extra=("--mocap-noise", "0.001")) as sitl:  # fmt: skip
+        try:
+            if cores == "split":
+                split_cores(sitl.pid)
+            summary = runner.run()
+        finally:
+            _pin(os.getpid(), mine)
     return runner, summary.to_json()
 
 
@@ -159,13 +189,17 @@ def main() -> None:
     parser.add_argument("--backends", nargs="+", default=["clarabel", "qpsolvers"])
     parser.add_argument("--offline-runs", type=int, default=10)
     parser.add_argument("--no-flights", action="store_true")
+    parser.add_argument("--cores", choices=("split", "shared"), default="split")
     args = parser.parse_args()
     if args.offline_runs > 0:
         offline(args.missions, 50, args.offline_runs)
     if args.no_flights:
         return
+    cpus = sorted(os.sched_getaffinity(0))
+    where = ("SITL on the last core, guidance on the others" if args.cores == "split"
+             and len(cpus) > 1 else "cores shared")  # fmt: skip
     print(f"replanning at 20 Hz (deadline 50 ms), SITL cf1-2014 at {args.speed:g}x, "
-          "latencies in wall ms")  # fmt: skip
+          f"{where} ({len(cpus)} cores), latencies in wall ms")  # fmt: skip
     print(f"{'mission':10s} {'N':>3s} {'backend':14s} {'outcome':10s} {'acc':>4s} "
           f"{'rejected':24s} {'med':>6s} {'p99':>6s} {'max':>6s} {'miss':>4s} "
           f"{'Hz':>5s} {'late':>5s} {'fuel/clar':>9s} {'prep':>7s}")  # fmt: skip
@@ -174,7 +208,7 @@ def main() -> None:
             for steps in args.steps:
                 path = mission_on(name, steps, Path(tmp))
                 for backend in args.backends:
-                    runner, s = fly(path, backend, args.speed)
+                    runner, s = fly(path, backend, args.speed, args.cores)
                     r = s.get("replan") or {}
                     lat = np.asarray(runner.replanning.replanner.latencies_s)
                     wall = 1e3 * lat / args.speed
