@@ -20,7 +20,7 @@ from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from ports import free_udp_port
 
-from offboard.demo.sitl_process import running_sitl
+from offboard.demo.sitl_process import running_sitl, wait_for_crtp
 
 pytestmark = [pytest.mark.flight, pytest.mark.timeout(90)]
 cflib.crtp.init_drivers()
@@ -37,8 +37,7 @@ def vehicle(tmp_path, mavlink: bool = True):
     with running_sitl([link], [(0, 0, 0)], profile="cf21",
                       extra=("--crtp", f"udp:127.0.0.1:{port}"),
                       stderr=(tmp_path / "sitl.log").open("w")) as process:  # fmt: skip
-        time.sleep(1.0)  # the process binds its port
-        assert process.poll() is None
+        wait_for_crtp(port, process, timeout_s=30)  # its port answers a scan probe
         yield f"udp://127.0.0.1:{port}", process
 
 
