@@ -52,6 +52,7 @@ import numpy as np
 
 from offboard.flight.config import FlyConfig
 from offboard.flight.flight_metadata import mission_source, mission_text, vehicle_info
+from offboard.flight.flown_vehicle import FlownVehicle
 from offboard.flight.landing import LandingWorker, interrupt_landing
 from offboard.flight.lift_off import LiftOff
 from offboard.flight.link.link_choice import (
@@ -61,7 +62,6 @@ from offboard.flight.link.link_choice import (
 )
 from offboard.flight.link.rejections import Rejections
 from offboard.flight.link.vehicle_link import OWN_COMPID, OWN_SYSID, VehicleLink
-from offboard.flight.link.vehicle_params import read_params
 from offboard.flight.link.vehicle_state import VehicleState
 from offboard.flight.member import SwarmMember
 from offboard.flight.mission_planning import plan_mission, plan_take_off_and_landing
@@ -73,7 +73,6 @@ from offboard.flight.summary import FlightLog, FlightSummary
 from offboard.flight.takeover import airborne, take_over
 from offboard.flight_plan import (
     NO_FEED_FORWARD,
-    FeedForward,
     FlightPlan,
     Reference,
     hold_at_start,
@@ -84,24 +83,20 @@ from offboard.flight_plan.stretch import (
     Margins,
 )
 from offboard.guidance.estimation import Estimate, VelocityObserver
-from offboard.guidance.gain_design import DELAY_S, loop_delay_s, vehicle_gains
 from offboard.guidance.source_tuning import FixStatistics
 from offboard.guidance.step import Guidance, Setpoint
 from offboard.guidance.vehicle_compensation import (
-    lead_lags,
     tilt_world_from_q_ned_frd,
 )
-from offboard.guidance.vehicle_thrust import thrust_model
 from offboard.mission.file import load_mission
 from offboard.mission.model import Mission, MissionError
-from offboard.mission.vehicle_check import check_flown_vehicle
 from offboard.planning import Plan
 from offboard.recording import FlightRecorder
 from offboard.replanning.in_flight import FlightReplanning
 from offboard.replanning.target import TargetSource
 from offboard.vehicle.file import load_vehicle, resolve_vehicle
 from offboard.vehicle.model import VehicleModel
-from offboard.vehicle.px4 import PX4, PX4_PARAMS, px4_vehicle
+from offboard.vehicle.px4 import PX4
 from protocol.codec import Codec
 from protocol.link import UdpLink
 
@@ -143,22 +138,20 @@ class Runner:
         self.mission: Mission = (
             member.mission if member else load_mission(config.mission)
         )
-        self.vehicle_name = config.vehicle or config.profile
-        """The vehicle flown: a vehicle file's name or path, or ``px4``."""
-        self.vehicle_model: VehicleModel | None = None
-        """Its model (None until read from a ``px4`` vehicle)."""
-        self._guidance: Guidance | None = None
+        self.flown = FlownVehicle(config, self.mission.vehicle,
+                                  mission_source(config.mission))  # fmt: skip
+        """The vehicle flown, its model (None until read from ``px4``), its guidance."""
         if member is None:  # the flight's margins fit (else bad input, now)
             try:
                 self._with_margins()
             except MissionError as exc:
                 raise exc.with_source(mission_source(self.config.mission)) from None
-        if self.vehicle_name != PX4:
-            self._use_vehicle(load_vehicle(resolve_vehicle(self.vehicle_name, _OR_PX4)))
+        if self.flown.name != PX4:
+            self.flown.use(load_vehicle(resolve_vehicle(self.flown.name, _OR_PX4)))
         self.rejections = Rejections(self.progress)
         positions = PositionFixes(config.position, config.stale_limit_s)
         self.vehicle = open_vehicle_link(config, self.rejections, positions)
-        self.log = FlightLog(self.mission.name, self._vehicle_label())
+        self.log = FlightLog(self.mission.name, self.flown.label)
         self.log.link = self.vehicle.kind.value
         self.session = Session(config, self.vehicle, self.log, self.stop,
                                self.mission.gravity)  # fmt: skip
@@ -188,59 +181,17 @@ class Runner:
         self._flown: Mission | None = None
         self._planned: FlownPlan | None = None  # plan_mission's, once planned
         self._source_info: dict[str, object] = {}
-        self._loop_delay_s = DELAY_S  # the lab's, until measured (_design_gains)
         self._feed_forward = NO_FEED_FORWARD  # the flight's, once it starts (_fly)
+
+    @property
+    def vehicle_model(self) -> VehicleModel | None:
+        """The model of the vehicle flown (None until read from ``px4``)."""
+        return self.flown.model
 
     @property
     def guidance(self) -> Guidance:
         """Tracking, attitude and thrust for the vehicle flown (once it is known)."""
-        if self._guidance is None:
-            raise RuntimeError("the vehicle model is not known yet (px4: connect)")
-        return self._guidance
-
-    @property
-    def feed_forward(self) -> FeedForward:
-        """The feed-forward's leads, s: configured, else the vehicle's lags.
-
-        The direction is taken the loop's delay (the setpoint's way to the
-        vehicle, measured on the ground: `loop_delay_s`) plus what the
-        vehicle's attitude loop adds beyond its first-order lag ahead.
-        """
-        v, c = self.vehicle_model, self.config
-        lead = v.attitude_lag_s if v else 0.0
-        lead_z = v.thrust_lag_s if v else 0.0
-        return FeedForward(
-            lead if c.ff_lead_s is None else c.ff_lead_s,
-            lead_z if c.ff_lead_z_s is None else c.ff_lead_z_s,
-            self._loop_delay_s + (v.attitude_delay_s if v else 0.0),
-        )
-
-    def _use_vehicle(self, vehicle: VehicleModel) -> None:
-        """Fly ``vehicle``: the mission checked against it, its thrust model.
-
-        Raises:
-            MissionError: the mission's ``[vehicle]`` does not fit it (the
-                mission file and both values named).
-            ValueError: its thrust model cannot be used.
-        """
-        try:
-            check_flown_vehicle(self.mission.vehicle, vehicle)
-        except MissionError as exc:
-            raise exc.with_source(mission_source(self.config.mission)) from None
-        self.vehicle_model = vehicle
-        self._guidance = Guidance(
-            self.mission.vehicle, thrust_model(vehicle, self.config.thrust_scale),
-            yaw_mode=self.config.yaw_mode, drag_per_s=vehicle.drag_per_s,
-            tilt_correction_per_s=vehicle.tilt_correction_per_s,
-            lag_s=lead_lags(vehicle), gains=vehicle_gains(vehicle),
-            rotor_radius_m=vehicle.rotor_radius_m,
-            rotor_height_m=vehicle.rotor_height_m,
-            battery_reference_v=vehicle.battery_reference_v,
-        )  # fmt: skip
-
-    def _vehicle_label(self) -> str:
-        """The vehicle's name for the summary (``profile``): the model's, or px4."""
-        return self.vehicle_model.name if self.vehicle_model else PX4
+        return self.flown.guidance
 
     @property
     def link(self) -> UdpLink:
@@ -299,34 +250,19 @@ class Runner:
         return summary
 
     def _read_vehicle(self) -> None:
-        """``--vehicle px4``: the model from the vehicle's parameters.
+        """``--vehicle px4``: the model from the vehicle's parameters."""
+        line = self.flown.read_px4(self.session)
+        if line is not None:
+            self.progress(line)
 
-        Raises:
-            FlightEnded: VEHICLE_PARAMS_FAILED (unanswered or unusable).
-        """
-        if self.vehicle_model is not None:
-            return
-        params = read_params(self.session, PX4_PARAMS, self.config.param_timeout_s)
-        limits = self.mission.vehicle
-        try:
-            self._use_vehicle(px4_vehicle(params, limits.mass, limits.thrust_min,
-                                          limits.thrust_max))  # fmt: skip
-        except ValueError as exc:
-            raise FlightEnded(Outcome.VEHICLE_PARAMS_FAILED, str(exc)) from None
-        model = self.vehicle_model
-        assert model is not None
-        lag = f"attitude lag {model.attitude_lag_s:.3f} s"
-        self.progress(f"vehicle px4: {model.description}; {lag}")
-
-    def _design_gains(self, vehicle: VehicleModel, fixes: FixStatistics) -> None:
+    def _design_gains(self, fixes: FixStatistics) -> None:
         """The tracking gains for the loop's delay as measured on the ground."""
-        rtt = self.vehicle.round_trip_s()
-        delay = loop_delay_s(fixes.latency_s, 1.0 / fixes.rate_hz, rtt)
-        self.guidance.set_gains(vehicle_gains(vehicle, delay))
-        self._loop_delay_s = delay
-        self._source_info |= {"round_trip_s": rtt, "loop_delay_s": round(delay, 4)}
+        figures = self.flown.design_gains(fixes, self.vehicle.round_trip_s())
+        self._source_info |= figures
+        rtt = figures["round_trip_s"]
         seen = "unmeasured" if rtt is None else f"{1e3 * rtt:.0f} ms"
-        self.progress(f"loop delay {1e3 * delay:.0f} ms (round trip {seen})")
+        self.progress(f"loop delay {1e3 * self.flown.loop_delay_s:.0f} ms "
+                      f"(round trip {seen})")  # fmt: skip
 
     def _preflight(self) -> None:
         mission_plan = self.plan_mission()
@@ -334,7 +270,7 @@ class Runner:
         choice = choose_source(self.session, limit)
         self._source_info = choice.to_json()
         if self.vehicle_model is not None:  # the loop's delay is known now
-            self._design_gains(self.vehicle_model, choice.stats)
+            self._design_gains(choice.stats)
         self.log.position_source = choice.source.value
         self.progress(choice.describe())
         left = limit - (self.session.now() - started)
@@ -357,8 +293,8 @@ class Runner:
         self._start_replanning(mission_plan)
         if self.recorder is not None:
             gains = self.guidance.tracker.gains if self.vehicle_model else None
-            vehicle = vehicle_info(self.vehicle_name, self.vehicle_model, gains,
-                                   self.feed_forward)  # fmt: skip
+            vehicle = vehicle_info(self.flown.name, self.vehicle_model, gains,
+                                   self.flown.feed_forward)  # fmt: skip
             self.recorder.log_mission(self.mission, mission_text(self.config.mission), {
                 "profile": self.config.profile,
                 "vehicle": vehicle,
@@ -495,7 +431,7 @@ class Runner:
             if self.state.q_ned_frd is not None:  # its bias, on level ground
                 tilt = tilt_world_from_q_ned_frd(self.state.q_ned_frd)
                 self.guidance.lean.set_ground_tilt(tilt)
-        self._feed_forward = self.feed_forward
+        self._feed_forward = self.flown.feed_forward
         self.session.in_flight = True
         self._flight_t0 = self.session.now()
         if self.replanning is not None:

@@ -87,7 +87,8 @@ def test_the_px4_model_is_read_from_the_vehicle():
     assert model is not None and model.name == "px4"
     assert isinstance(model.thrust, LinearThrust) and model.thrust.mass_kg == 0.019
     assert model.thrust.hover_fraction == pytest.approx(0.42)  # float32 on the wire
-    assert runner.feed_forward.lead_s == pytest.approx(1 / 5.0)  # the slower angle loop
+    lead_s = runner.flown.feed_forward.lead_s
+    assert lead_s == pytest.approx(1 / 5.0)  # the slower angle loop
     assert runner.guidance.thrust_model == model.thrust
     assert fake.requests == dict.fromkeys(PX4, 1)
 

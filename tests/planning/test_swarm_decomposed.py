@@ -267,6 +267,7 @@ def test_a_process_pool_gives_the_inline_plan_and_stops_its_workers():
 @pytest.mark.flight
 def test_a_dask_cluster_by_address_gives_the_inline_plan():
     import distributed  # the [cluster] extra, which the [test] extra takes in
+
     swarm = generated_swarm(5, 5, "cf21", True)
     inline = plan_swarm(swarm, executor="inline")
     # a real scheduler and two workers, reached by address; in this process
