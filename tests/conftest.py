@@ -27,13 +27,18 @@ from pathlib import Path
 
 import pytest
 from process_guard import MARKER, guarded_phase
+from stall_watch import StallWatch, steal_s
 
 PR_SET_CHILD_SUBREAPER = 36
 """prctl option number (linux/prctl.h)."""
+_WATCH: StallWatch | None = None
+"""This process's stalls, for the report of a failed flight test (`stall_watch`)."""
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Adopt orphaned descendants, so they are found at the end."""
+    """Adopt orphaned descendants, so they are found at the end; watch stalls."""
+    global _WATCH
+    _WATCH = StallWatch()
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
@@ -53,8 +58,29 @@ def pytest_runtest_setup(item: pytest.Item):
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_call(item: pytest.Item):
-    """A unit test starts no process."""
+    """A unit test starts no process; a flight test's call window is noted."""
+    item.stash[_CALL] = (time.monotonic(), steal_s())
     return (yield from guarded_phase(item.nodeid, _is_flight(item)))
+
+
+_CALL = pytest.StashKey[tuple[float, float | None]]()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """A failed flight test's report says what the machine did meanwhile."""
+    report = yield
+    if (
+        report.when == "call"
+        and report.failed
+        and _is_flight(item)
+        and _WATCH is not None
+        and _CALL in item.stash
+    ):
+        start, steal = item.stash[_CALL]
+        text = _WATCH.report(start, time.monotonic(), steal)
+        report.sections.append(("machine during the call", text))
+    return report
 
 
 @pytest.hookimpl(wrapper=True)
