@@ -2,8 +2,9 @@
 
 ``runner`` (the phases: connect, preflight, arm, fly, disarm; faults end in
 an `Outcome`), ``flown_vehicle`` (the vehicle's model, from a file or a
-PX4 vehicle's parameters, and the guidance built on it), ``session`` (the setpoint tick loop on the vehicle's clock
-and the fault checks), ``position_source`` (``--position``: the streams of
+PX4 vehicle's parameters, and the guidance built on it), ``session`` (the
+setpoint tick loop on the vehicle's clock and the fault checks),
+``position_source`` (``--position``: the streams of
 position fixes and the rules of the choice among them), ``source_choice``
 (the preflight's choice, measured and tuned to), ``mission_planning`` (the
 flight's plans, each failure a named outcome), ``landing`` (a landing
