@@ -26,19 +26,15 @@ import time
 from pathlib import Path
 
 import pytest
+from machine_load import MachineLoad
 from process_guard import MARKER, guarded_phase
-from stall_watch import StallWatch, steal_s
 
 PR_SET_CHILD_SUBREAPER = 36
 """prctl option number (linux/prctl.h)."""
-_WATCH: StallWatch | None = None
-"""This process's stalls, for the report of a failed flight test (`stall_watch`)."""
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Adopt orphaned descendants, so they are found at the end; watch stalls."""
-    global _WATCH
-    _WATCH = StallWatch()
+    """Adopt orphaned descendants, so they are found at the end."""
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
@@ -59,11 +55,11 @@ def pytest_runtest_setup(item: pytest.Item):
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_call(item: pytest.Item):
     """A unit test starts no process; a flight test's call window is noted."""
-    item.stash[_CALL] = (time.monotonic(), steal_s())
+    item.stash[_CALL] = (time.monotonic(), MachineLoad.now())
     return (yield from guarded_phase(item.nodeid, _is_flight(item)))
 
 
-_CALL = pytest.StashKey[tuple[float, float | None]]()
+_CALL = pytest.StashKey[tuple[float, MachineLoad]]()
 
 
 @pytest.hookimpl(wrapper=True)
@@ -74,11 +70,10 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
         report.when == "call"
         and report.failed
         and _is_flight(item)
-        and _WATCH is not None
         and _CALL in item.stash
     ):
-        start, steal = item.stash[_CALL]
-        text = _WATCH.report(start, time.monotonic(), steal)
+        start, clock = item.stash[_CALL]
+        text = clock.report(time.monotonic() - start)
         report.sections.append(("machine during the call", text))
     return report
 

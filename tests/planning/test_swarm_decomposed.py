@@ -10,6 +10,9 @@ import itertools
 import json
 import math
 import multiprocessing
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -264,19 +267,43 @@ def test_a_process_pool_gives_the_inline_plan_and_stops_its_workers():
     assert not multiprocessing.active_children()
 
 
-@pytest.mark.flight
-def test_a_dask_cluster_by_address_gives_the_inline_plan():
-    import distributed  # the [cluster] extra, which the [test] extra takes in
+_DASK_CHILD = """
+import json, sys
+import distributed  # the [cluster] extra, which the [test] extra takes in
+import numpy as np
+sys.path.insert(0, sys.argv[2])
+from test_swarm_decomposed import generated_swarm
+from offboard.planning.nonconvex.swarm import plan_swarm
+with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                              dashboard_address=None) as cluster:
+    remote = plan_swarm(generated_swarm(5, 5, "cf21", True),
+                        executor=cluster.scheduler_address)
+np.save(sys.argv[1], np.stack([p.position for p in remote.plans]))
+print(json.dumps({"executor": remote.executor, "workers": remote.workers,
+                  "converged": remote.converged, "iterations": remote.iterations}))
+"""
 
+
+@pytest.mark.flight
+def test_a_dask_cluster_by_address_gives_the_inline_plan(tmp_path):
+    """A real scheduler and two workers, reached by address, in a child process.
+
+    Not in this one: distributed keeps a thread for good once used, and a
+    process with more than one thread gives the later tests' process pools
+    forkserver instead of fork (`offboard.planning.nonconvex.executors`).
+    """
     swarm = generated_swarm(5, 5, "cf21", True)
     inline = plan_swarm(swarm, executor="inline")
-    # a real scheduler and two workers, reached by address; in this process
-    # (worker processes would leave multiprocessing's resource tracker behind)
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
-    ) as cluster:
-        remote = plan_swarm(swarm, executor=cluster.scheduler_address)
-    assert remote.executor == "dask" and remote.workers == 2
-    assert remote.converged and remote.iterations == inline.iterations
-    for a, b in zip(inline.plans, remote.plans, strict=True):
-        np.testing.assert_allclose(a.position, b.position, atol=1e-9)
+    out = tmp_path / "positions.npy"
+    child = subprocess.run(
+        [sys.executable, "-c", _DASK_CHILD, str(out), str(Path(__file__).parent)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert child.returncode == 0, child.stderr[-3000:]
+    remote = json.loads(child.stdout.strip().splitlines()[-1])
+    assert remote["executor"] == "dask" and remote["workers"] == 2
+    assert remote["converged"] and remote["iterations"] == inline.iterations
+    positions = np.load(out)
+    assert len(positions) == len(inline.plans)
+    for a, b in zip(inline.plans, positions, strict=True):
+        np.testing.assert_allclose(a.position, b, atol=1e-9)
