@@ -45,9 +45,9 @@ the connection's progress and the packet log.
 cflib's own logging (tracebacks of driver errors included) goes nowhere,
 and its records are not even made: what matters reaches the runner as a
 callback, said in one line. (Each malformed packet makes cflib log a
-traceback from its receive thread; formatted by any handler, a few hundred
-a second cost a core's fifth under the GIL the tick loop shares. pytest
-9.2 attaches its capture handler to non-propagating loggers too.)
+traceback from its receive thread; a handler formats it there, under the
+GIL the tick loop shares, and pytest 9.2 attaches its capture handler to
+non-propagating loggers too.)
 """
 
 from __future__ import annotations
