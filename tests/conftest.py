@@ -55,7 +55,8 @@ def pytest_runtest_setup(item: pytest.Item):
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_call(item: pytest.Item):
     """A unit test starts no process; a flight test's call window is noted."""
-    item.stash[_CALL] = (time.monotonic(), MachineLoad.now())
+    if _is_flight(item):
+        item.stash[_CALL] = (time.monotonic(), MachineLoad.now())
     return (yield from guarded_phase(item.nodeid, _is_flight(item)))
 
 
@@ -66,12 +67,7 @@ _CALL = pytest.StashKey[tuple[float, MachineLoad]]()
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
     """A failed flight test's report says what the machine did meanwhile."""
     report = yield
-    if (
-        report.when == "call"
-        and report.failed
-        and _is_flight(item)
-        and _CALL in item.stash
-    ):
+    if report.when == "call" and report.failed and _CALL in item.stash:
         start, clock = item.stash[_CALL]
         text = clock.report(time.monotonic() - start)
         report.sections.append(("machine during the call", text))

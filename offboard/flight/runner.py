@@ -257,9 +257,8 @@ class Runner:
 
     def _design_gains(self, fixes: FixStatistics) -> None:
         """The tracking gains for the loop's delay as measured on the ground."""
-        figures = self.flown.design_gains(fixes, self.vehicle.round_trip_s())
-        self._source_info |= figures
-        rtt = figures["round_trip_s"]
+        rtt = self.vehicle.round_trip_s()
+        self._source_info |= self.flown.design_gains(fixes, rtt)
         seen = "unmeasured" if rtt is None else f"{1e3 * rtt:.0f} ms"
         self.progress(f"loop delay {1e3 * self.flown.loop_delay_s:.0f} ms "
                       f"(round trip {seen})")  # fmt: skip
